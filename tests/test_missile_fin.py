@@ -83,35 +83,51 @@ def stable(case: str, v: float, s: float) -> bool:
 # --- independent references ------------------------------------------------------------------
 
 
+EPS = 1e-9  # FLUTTER EPS of the test deck: g-method convergence on each root's reduced frequency
+REFINE = 1e-8  # the crossing's velocity bracket, relative (solvers/flutter.py, _refine)
+XTOL_REF = 1e-10  # the reference's root finder (fsolve xtol, relative on V and omega)
+
+
 @functools.cache
 def reference_flutter() -> tuple[float, float]:
-    """Exact-Theodorsen flutter point (V m/s, f Hz) of the modified-and-fixed modal model, built
-    from the finite-element model by decks/missile_fin/make_model.py (no dynresp code)."""
+    """Exact-Theodorsen flutter point (V m/s, f Hz) of the modal model in flutter.dat (the
+    modified-and-fixed structure with the strips), read and solved by
+    decks/missile_fin/reference_flutter.py: numpy/scipy only, no dynresp code.
+
+    The reference reads the deck's own numbers rather than rebuilding the finite-element model:
+    the modes come from a 300-DOF eigen solution whose last digits depend on the LAPACK build
+    (mode 1, 0.26 Hz, moves by 1e-4 relative between builds, the others by ~1e-8), which moves
+    the flutter point by ~1e-6; the deck is the model that dynresp is given.
+    """
     sys.path.insert(0, str(DECKS))
     try:
-        import make_model
-        from reference_flutter import flutter_exact
+        from reference_flutter import flutter_exact, read_modal_deck
     finally:
         sys.path.remove(str(DECKS))
-    m = make_model.build()
-    GM, GC, GK = make_model.fixed_matrices(m, m["k0"])
-    aero, _ = make_model.strip_model(m["fe_m"], m["mod"])
-    return flutter_exact(GM, GC, GK, aero, make_model.RHO, 20.0, 400.0)
+    GM, GC, GK, aero, rho = read_modal_deck(str(DECKS / "flutter.dat"))
+    return flutter_exact(GM, GC, GK, aero, rho, 20.0, 400.0)
 
 
 def test_baseline_flutter_matches_independent_reference(tmp_path: Path) -> None:
-    """g-method on flutter.dat vs the exact-Theodorsen flutter point of the FE model (no dynresp code)."""
+    """g-method on flutter.dat vs the exact-Theodorsen flutter point of the same modal model
+    solved by an independent code (det A(i omega, V) = 0 by scipy's fsolve).
+
+    Tolerance: the two solve the same equations, so they agree to their convergence
+    tolerances: EPS on k and the crossing bracket REFINE (dynresp), XTOL_REF (reference), times
+    a margin of 3. Measured: 6e-15 (speed), 8.5e-12 (frequency)."""
     v_ref, f_ref = reference_flutter()
     deck = tmp_path / "flutter_fine.dat"
     text = (DECKS / "flutter.dat").read_text().replace("FLFACT,2,40.0,THRU,220.0,37", "FLFACT,2,130.0,THRU,170.0,9")
+    text = text.replace("FLUTTER,1,G,2\n", f"FLUTTER,1,G,2,,{EPS:g}\n")
+    assert f",{EPS:g}\n" in text, "flutter.dat no longer has the FLUTTER card this test sets EPS on"
     text = text.replace("INCLUDE '", f"INCLUDE '{DECKS}/")
     deck.write_text(text)
     fl = dr.flutter(str(deck))
     cr = np.asarray(fl.crossings)
     assert len(cr), "no flutter crossing"
     v, f = cr[0, 0], cr[0, 1]
-    # both solve the same exact-Theodorsen strip equations: measured 1.4e-7 (speed), 3.7e-8 (frequency)
-    assert v == pytest.approx(v_ref, rel=1e-6) and f == pytest.approx(f_ref, rel=1e-6)
+    rel = 3.0 * (EPS + REFINE + XTOL_REF)
+    assert v == pytest.approx(v_ref, rel=rel) and f == pytest.approx(f_ref, rel=rel)
     # the bending-torsion flutter of the soft fin: well below the stiffer fins' (~200 m/s)
     assert 100.0 < v < 180.0
 

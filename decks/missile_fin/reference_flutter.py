@@ -223,3 +223,56 @@ def flutter_exact(GM, GC, GK, aero: StripModel, rho: float, v_low: float, v_high
     if not np.isfinite(V0):
         return V0, f0
     return flutter_point(GM, GC, GK, aero, rho, V0, f0)
+
+
+def read_modal_deck(path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, StripModel, float]:
+    """The modal model exactly as a free-field deck of this folder writes it (numpy only).
+
+    A reader of the few free-field cards the missile-fin decks hold, independent of
+    ``dynresp_py``: INCLUDE (relative to the deck), MODE (MID, FREQ Hz, GENM, ZETA), PHI rows
+    with comma continuations, STRIPTH (B, A, WIDTH, plunge and pitch rows), CMASS2/CELAS2 on
+    one DOF, AERO (density). Returns ``GM, GC, GK, strips, rho`` in the deck's units (SI):
+    ``GM = diag(GENM) + sum M r r^T``, ``GK = diag(GENM w^2) + sum K r r^T``,
+    ``GC = diag(2 ZETA GENM w)``, with ``r`` the PHI row of the DOF. Used by the tests so that
+    the reference solves the same equations as ``dynresp flutter`` on that deck (the decks'
+    numbers come from an eigen solution whose last digits depend on the LAPACK build).
+    """
+    from pathlib import Path
+
+    cards: list[list[str]] = []
+
+    def read(p: Path) -> None:
+        for raw in p.read_text().splitlines():
+            line = raw.split("$", 1)[0].rstrip()
+            if not line:
+                continue
+            if line.upper().startswith("INCLUDE"):
+                read(p.parent / line.split("'")[1])
+            elif line.startswith(","):
+                cards[-1].extend(f.strip() for f in line.split(",")[1:])
+            else:
+                cards.append([f.strip() for f in line.split(",")])
+
+    read(Path(path))
+    modes = sorted((int(c[1]), float(c[2]), float(c[3]), float(c[4])) for c in cards if c[0] == "MODE")
+    w = np.array([2 * np.pi * m[1] for m in modes])
+    genm = np.array([m[2] for m in modes])
+    zeta = np.array([m[3] for m in modes])
+    phi = {(int(c[1]), int(c[2])): np.array([float(x) for x in c[3:] if x]) for c in cards if c[0] == "PHI"}
+    GM = np.diag(genm)
+    GK = np.diag(genm * w**2)
+    GC = np.diag(2 * zeta * genm * w)
+    rho = float("nan")
+    rows, bs, as_, widths = [], [], [], []
+    for c in cards:
+        if c[0] in ("CMASS2", "CELAS2"):
+            r = phi[(int(c[3]), int(c[4]))]
+            (GM if c[0] == "CMASS2" else GK)[:] += float(c[2]) * np.outer(r, r)
+        elif c[0] == "STRIPTH":
+            rows.append(np.vstack([phi[(int(c[5]), int(c[6]))], phi[(int(c[7]), int(c[8]))]]))
+            bs.append(float(c[2]))
+            as_.append(float(c[3]))
+            widths.append(float(c[4]))
+        elif c[0] == "AERO":
+            rho = float(c[3])
+    return GM, GC, GK, StripModel(rows, bs, as_, widths), rho
