@@ -320,7 +320,18 @@ def test_missing_include_names_including_file_and_line(tmp_path: Path) -> None:
         parse_file(tmp_path / "top.dat")
     inc = str(tmp_path / "sub" / "inc.dat")
     assert (e.value.file, e.value.line) == (inc, 3)
-    assert str(e.value) == f"{inc}:3: INCLUDE file not found: {tmp_path / 'sub' / 'nothere.dat'}"
+    assert str(e.value) == (f"{inc}:3: INCLUDE file not found: {tmp_path / 'sub' / 'nothere.dat'}; an INCLUDE "
+                            "path is relative to the folder of the file that holds the INCLUDE")
+
+
+def test_missing_include_of_a_relative_deck_names_the_path_it_looked_for(tmp_path: Path,
+                                                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    (tmp_path / "top.dat").write_text("MODE,1\nINCLUDE 'structur.inc'\n")
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(DeckError) as e:
+        parse_file("top.dat")
+    assert str(e.value).startswith(f"top.dat:2: INCLUDE file not found: structur.inc (looked for "
+                                   f"{tmp_path / 'structur.inc'}); an INCLUDE path is relative")
 
 
 def test_include_from_parse_text_is_relative_to_directory(tmp_path: Path) -> None:

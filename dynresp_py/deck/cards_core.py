@@ -35,7 +35,8 @@ declare(CardSpec(
     fields=(
         _id("MID", "mode number (modes are 1..n, all present)"),
         Field("FREQ", "real", doc="natural frequency, Hz", check=nonnegative),
-        Field("GENM", "real", default=1.0, doc="generalized mass", check=positive),
+        Field("GENM", "real", default=1.0, doc="generalized mass, must be > 0 (a mode of zero or negative "
+              "mass is refused)", check=positive),
         Field("ZETA", "real", default=0.0, doc="modal damping ratio (fraction of critical)", check=nonnegative),
     ),
     key=("MID",), group="structure", example="MODE,1,2.5,1.0,0.02",
@@ -44,7 +45,10 @@ declare(CardSpec(
 for _n, _what in (("GMASS", "generalized mass GM"), ("GSTIF", "generalized stiffness GK"),
                   ("GDAMP", "generalized damping GC")):
     declare(CardSpec(
-        _n, f"Add VALUE to entry (I,J) of the {_what}, and to (J,I) when I != J.",
+        _n, f"Add VALUE to entry (I,J) of the {_what}, and to (J,I) when I != J: give one triangle "
+        "of a symmetric matrix only. A deck that gives both (I,J) and (J,I) (a full matrix written out, as "
+        "Nastran DMIG or ZAERO files may store it) is refused with both cards' lines, since adding both "
+        "would double the coupling.",
         fields=(
             _id("I", "row mode number"),
             _id("J", "column mode number"),

@@ -90,19 +90,22 @@ def _stripth_post(values: dict[str, Any], card: Any) -> dict[str, Any]:
 declare(CardSpec(
     "STRIPTH",
     "A 2-D strip with Theodorsen's exact incompressible aerodynamics (C(k) from Hankel functions): "
-    "semi-chord B, elastic axis A semi-chords aft of mid-chord, span WIDTH; plunge DOF (GH,CH) positive "
-    "down, pitch DOF (GA,CA) positive nose-up; optional flap DOF (GB,CB), trailing edge down, hinged "
-    "HINGE semi-chords aft of mid-chord. Added through the mode shapes to any tabulated Q.",
+    "semi-chord B, elastic axis A semi-chords aft of mid-chord, span WIDTH; plunge DOF (GH,CH): the "
+    "displacement of the elastic axis, positive down; pitch DOF (GA,CA) positive nose-up about the elastic "
+    "axis; optional flap DOF (GB,CB), hinged HINGE semi-chords aft of mid-chord: the flap angle relative to "
+    "the airfoil's chord (not to the airstream; the flap's incidence is pitch + flap), trailing edge down "
+    "(Theodorsen's convention). Added through the mode shapes to any tabulated Q.",
     fields=(
         _id("SID", "strip id"),
         Field("B", "real", doc="semi-chord", check=positive),
         Field("A", "real", default=0.0, doc="elastic axis, semi-chords aft of mid-chord"),
         Field("WIDTH", "real", doc="span of the strip", check=positive),
-        Field("GH", "int", doc="plunge DOF grid (positive down)", check=positive),
+        Field("GH", "int", doc="plunge DOF grid: elastic-axis displacement, positive down", check=positive),
         Field("CH", "int", doc="plunge DOF component", check=component),
         Field("GA", "int", doc="pitch DOF grid (positive nose-up)", check=positive),
         Field("CA", "int", doc="pitch DOF component", check=component),
-        Field("GB", "int", default=None, doc="flap DOF grid (trailing edge down), optional", check=positive,
+        Field("GB", "int", default=None, doc="flap DOF grid: flap angle relative to the airfoil chord, "
+              "trailing edge down, optional", check=positive,
               pos=10),
         Field("CB", "int", default=None, doc="flap DOF component", check=component),
         Field("HINGE", "real", default=None, doc="flap hinge, semi-chords aft of mid-chord", check=_hinge),

@@ -257,7 +257,12 @@ class _Reader:
             with open(display, "rb") as fh:
                 data = fh.read()
         except FileNotFoundError:
-            raise DeckError(f"{what} not found: {display}", file=wfile, line=wline) from None
+            looked = os.path.abspath(display)
+            msg = f"{what} not found: {display}" + ("" if looked == display else f" (looked for {looked})")
+            if where is not None:
+                msg += "; an INCLUDE path is relative to the folder of the file that holds the INCLUDE"
+            raise DeckError(msg,
+                            file=wfile, line=wline) from None
         except IsADirectoryError:
             raise DeckError(f"{what} is a directory: {display}", file=wfile, line=wline) from None
         except OSError as e:
@@ -403,6 +408,15 @@ class _Reader:
             cur = self._continue(file, lineno)
             large = f1[:1] == "*"
         else:
+            if len(f1) == 8 and s[8:9] == "*" and _NAME_RE.fullmatch(f1):
+                raise DeckError(
+                    f"large-field card name {f1 + '*'!r} does not fit in field 1 (columns 1-8): the name "
+                    f"{f1!r} fills all 8 columns and its '*' falls in column 9, the first data field. A "
+                    "large-field name has at most 7 characters; write this card in small fixed field "
+                    f"({f1!r} in columns 1-8, fields of 8 columns) or in free field with commas "
+                    f"('{f1}*,...' or '{f1},...')",
+                    file=file, line=lineno,
+                )
             if not self._new_card(f1, file, lineno, directory):
                 return
             cur = self.cur  # type: ignore[assignment]

@@ -177,6 +177,22 @@ def _window(deck: Deck) -> TimeWindow | None:
     return TimeWindow(t0, dt, n)
 
 
+def _check_switches(deck: Deck, window: TimeWindow) -> None:
+    """Every SWITCH's TOFF lies inside the TIMEF window, TW0 < TOFF < TWF (s): before it the
+    simulation zone, after it the decay zone; with TOFF outside there is one zone only."""
+    t0 = window.t0
+    t1 = window.t0 + window.n * window.dt
+    tf = deck.all("TIMEF")[0]
+    sid = tf["SID"]
+    for c in deck.all("SWITCH"):
+        toff = c["TOFF"]
+        if not t0 < toff < t1:
+            side = "no decay zone after it" if toff >= t1 else "no simulation zone before it"
+            raise c.error("TOFF", f"TOFF = {toff:g} s lies outside the TIMEF window {t0:g}..{t1:g} s "
+                                  f"(TIMEF {sid} at {tf.file}:{tf.line}): there would be {side}; "
+                                  "put TOFF inside the window, or lengthen the window (TWF)")
+
+
 def force_samples(deck: Deck, c: Card, t: np.ndarray) -> tuple[np.ndarray, float]:
     """SCALE s(t_n) of one DFORCE card at the times ``t`` (s), and the end of its pulse (s).
 
@@ -228,6 +244,8 @@ def build(deck: Deck) -> Model:
             s, tend = force_samples(deck, c, t)
             forces.append(ForceInput(c["SID"], (c["G"], c["C"]), row, s, tend))
     graph = build_graph(deck, st)
+    if window is not None:
+        _check_switches(deck, window)
     outgrids = []
     for c in deck.all("OUTGRID"):
         st.row(c["G"], c["C"], c)

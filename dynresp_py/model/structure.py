@@ -76,9 +76,17 @@ def build_structure(deck: Deck) -> Structure:
     GK0 = np.diag(genm * w**2)
     GC0 = np.diag(2.0 * zeta * genm * w)
     for cname, mat in (("GMASS", GM0), ("GSTIF", GK0), ("GDAMP", GC0)):
+        seen: dict[tuple[int, int], Card] = {}
         for c in deck.all(cname):
             check_mode_fields(c, n, "I", "J")
             i, j = c["I"], c["J"]
+            other = seen.get((j, i)) if i != j else None
+            if other is not None:
+                raise c.error("I", f"{cname} ({i},{j}) and {cname} ({j},{i}) at {other.file}:{other.line} "
+                                   "are both given: each card already adds its value at (I,J) and (J,I), "
+                                   "so a full symmetric matrix written out would double the coupling; "
+                                   "give one triangle only (I <= J or I >= J)")
+            seen[(i, j)] = c
             mat[i - 1, j - 1] += c["VALUE"]
             if i != j:
                 mat[j - 1, i - 1] += c["VALUE"]
