@@ -1,6 +1,6 @@
 """dynresp-py: nonlinear aeroelastic response by the Increased Order Model (IOM) method.
 
-Python API (``shared/spec/results.md``)::
+Python API (``docs/results.md``)::
 
     import dynresp_py as dr
     deck = dr.load_deck("fin.dat", overrides={"AERO.V": 120.0})

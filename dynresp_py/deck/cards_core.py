@@ -1,5 +1,5 @@
 """Declarations of the core cards: structure, tabulated aero, time, excitation,
-the nonlinear block and outputs (``shared/spec/deck.md``).
+the nonlinear block and outputs (``docs/deck-language.md``).
 
 Each card is declared once; the parser, validation, ``--set`` addressing and
 ``docs/cards.md`` read these declarations.

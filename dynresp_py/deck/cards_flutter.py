@@ -1,4 +1,4 @@
-"""Declarations of the linear-flutter cards: FLUTTER, FLFACT and STRIPTH (``shared/spec/deck.md``)."""
+"""Declarations of the linear-flutter cards: FLUTTER, FLFACT and STRIPTH (``docs/deck-language.md``)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """The deck text parser: deck files -> a list of :class:`RawCard` (no typing of values).
 
-The rules are Nastran's bulk-data rules (``shared/spec/deck.md``, "Format"); the token
+The rules are Nastran's bulk-data rules (``docs/deck-language.md``, "Format"); the token
 syntax (free-field items, quoted strings, comments, INCLUDE, numbers) is defined by the
 Lark grammar ``deck/grammar.lark``. This docstring is the precise statement.
 

@@ -1,4 +1,4 @@
-"""The ``dynresp flutter`` result file (HDF5, ``shared/spec/results.md``), written atomically.
+"""The ``dynresp flutter`` result file (HDF5, ``docs/results.md``), written atomically.
 
 Contract datasets under ``/flutter``: ``velocity`` (nv,), ``damping`` (nv, nr) (g = 2 Re p /
 Im p), ``frequency`` (nv, nr) in Hz, ``crossings`` (nc, 3): velocity, frequency (Hz), root
