@@ -7,6 +7,12 @@ energy arguments where stated. The cases are the shipped decks; airspeeds and am
 paired runs are chosen inside the ranges the full study (docs/missile_fin.md) reports, and each
 assertion is about the computed response, not a stored number.
 
+The conclusion tests (critical velocity against amplitude, no LCO, hysteresis, static moment)
+are REGRESSION tests: their airspeeds come from dynresp's own sweep brackets, so they check that
+dynresp keeps reproducing the paper's conclusions, not that an independent solution does. What
+makes their verdicts evidence is :func:`test_conclusion_verdicts_are_converged`: every
+classification they use is unchanged with DT halved and with the window lengthened.
+
 Runtime: about 10-15 s on the 2-core machine (each run well under a second).
 """
 
@@ -31,12 +37,22 @@ TOFF = 0.80  # end of the simulation zone of the decks (SWITCH.SW.TOFF)
 T_PULSE_END = 0.005 + 0.0085  # DFORCE T1 + T2
 
 
+DT = 1.6e-4  # TIMEF DT of the decks, s
+TWF = 1.20  # TIMEF TWF of the decks, s
+
+
 @functools.cache
-def run(case: str, v: float, s: float, toff: float = TOFF):
-    """One dynresp run of a case at airspeed v (m/s) and impulse amplitude s (Nm)."""
+def run(case: str, v: float, s: float, toff: float = TOFF, dt: float = DT, twf: float | None = None):
+    """One dynresp run of a case at airspeed v (m/s) and impulse amplitude s (Nm); ``toff`` moves
+    the end of the simulation zone (and the window end with it, keeping a 0.4 s decay zone),
+    ``dt`` and ``twf`` override the TIMEF step and window end."""
     ov = {"AERO.V": v, "DFORCE.1.SCALE": s}
     if toff != TOFF:
         ov.update({"SWITCH.SW.TOFF": toff, "TIMEF.1.TWF": toff + 0.4})
+    if dt != DT:
+        ov["TIMEF.1.DT"] = dt
+    if twf is not None:
+        ov["TIMEF.1.TWF"] = twf
     res = dr.run(str(DECKS / CASE[case]), overrides=ov)
     res.toff = toff
     return res
@@ -225,6 +241,25 @@ def test_static_moment_lowers_the_critical_velocity() -> None:
     assert not stable("p080", 113.45, 0.8)
 
 
+# every (case, V, S) whose verdict the conclusion tests use
+VERDICTS = sorted({(c, v, sm) for c, v, sm, _ in PAIRS} | {(c, v, lg) for c, v, _, lg in PAIRS} | {
+    ("softening", 110.0, 0.8), ("hysteresis", 110.0, 0.8), ("hysteresis", 113.45, 0.8), ("p016", 113.45, 0.8),
+    ("p016", 142.5, 0.1), ("p080", 142.5, 0.1), ("p080", 113.45, 0.8)})
+
+
+@pytest.mark.parametrize("case,v,s", VERDICTS)
+def test_conclusion_verdicts_are_converged(case: str, v: float, s: float) -> None:
+    """Evidence for the regression tests above: the classification of each run they use (and
+    dynresp's status) is the same at DT/2 (TIMEF.1.DT = 0.8e-4 s) and with the window lengthened
+    from 1.2 s to 1.6 s (TIMEF.1.TWF: a decay zone of 0.8 s instead of 0.4 s)."""
+    base = run(case, v, s)
+    k0 = kind(base)
+    assert k0 != "neither", oscillation(base)
+    for variant in (run(case, v, s, dt=DT / 2), run(case, v, s, twf=TWF + 0.4)):
+        assert kind(variant) == k0, (case, v, s, k0, oscillation(base), oscillation(variant))
+        assert variant.status == base.status, (case, v, s, base.status, variant.status)
+
+
 def test_hinge_equilibrium_shift_is_reported(capsys) -> None:
     """Section 3.4: after the hysteretic cycles of a converging run the actuator's equilibrium is
     shifted. The shift is reported (printed); it must be a real offset, not residual oscillation."""
@@ -267,3 +302,19 @@ def test_coarse_study_with_dynresp_sweep(tmp_path: Path) -> None:
     assert r[("softening", 1.6)].unstable < r[("softening", 0.2)].stable
     assert r[("hysteresis", 1.6)].unstable < r[("hysteresis", 0.2)].stable
     assert r[("hysteresis", 1.6)].stable > r[("softening", 1.6)].unstable
+
+
+def test_decks_are_what_make_decks_writes(tmp_path: Path) -> None:
+    """The committed case decks, plant, table1/flutter decks and study file are exactly the text
+    decks/missile_fin/make_decks.py writes from model.json and actuator_fit.json (a text
+    comparison; the script is run into a temporary folder)."""
+    import subprocess
+
+    out = subprocess.run([sys.executable, str(DECKS / "make_decks.py"), str(tmp_path)],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    written = sorted(p.name for p in tmp_path.iterdir())
+    assert set(written) >= {"plant.inc", "flutter.dat", "table1.dat", "study.yaml", *CASE.values()}
+    for name in written:
+        assert (tmp_path / name).read_text() == (DECKS / name).read_text(), \
+            f"decks/missile_fin/{name} differs from what make_decks.py writes: rerun the script"

@@ -1,8 +1,10 @@
 """Write the case decks and the study file of the missile-fin study (from model.json).
 
-Run after ``make_model.py`` and ``fit_actuator.py``: ``python decks/missile_fin/make_decks.py``.
+Run after ``make_model.py`` and ``fit_actuator.py``: ``python decks/missile_fin/make_decks.py
+[OUTDIR]``.
 
-Files written beside this script (all plain text, committed):
+Files written beside this script, or into OUTDIR when given (all plain text, committed; a test
+regenerates them into a temporary folder and compares the text):
 
 * ``plant.inc``: the NL plant of the paper's figure 4 shared by every case: the modal model
   (``modes.inc``), the strips (``aero.inc``), CMASS2 removing the fictitious inertia, CELAS2
@@ -26,6 +28,7 @@ Files written beside this script (all plain text, committed):
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -46,7 +49,9 @@ def header(title: str) -> str:
             "see docs/missile_fin.md)\n")
 
 
-def main() -> None:
+def main(out: Path = HERE) -> None:
+    """Write the decks into ``out`` (default: this folder) from model.json and actuator_fit.json."""
+    out = Path(out)
     info = json.loads((HERE / "model.json").read_text())
     fit = json.loads((HERE / "actuator_fit.json").read_text())
     k0 = info["k0"]
@@ -81,7 +86,7 @@ def main() -> None:
         f"OUTGRID,{g},{c}\nOUTGRID,1804,3\n"
         "LOOP,HL,TH,MACT\n"
     )
-    (HERE / "plant.inc").write_text(plant)
+    (out / "plant.inc").write_text(plant)
     cases = {
         "fin_linear.dat": ("linear actuator (initial stiffness k0)", f"GAIN,MACT,TH,{k0:.9g}\n"),
         "fin_softening.dat": ("softening actuator (NLGAIN)", "INCLUDE 'actuator_nlgain.inc'\nNLGAIN,MACT,TH,41\n"),
@@ -92,16 +97,16 @@ def main() -> None:
                                f"INCLUDE 'actuator_slider.inc'\nPRELOAD,TH,{0.8 * M0:g},MACT\n"),
     }
     for name, (title, body) in cases.items():
-        (HERE / name).write_text(header(title) + "INCLUDE 'plant.inc'\n" + body)
+        (out / name).write_text(header(title) + "INCLUDE 'plant.inc'\n" + body)
     fixed = (
         "$ remove the fictitious inertia, restore the actuator's initial stiffness k0\n"
         + structure_fix + f"CELAS2,902,{k0 - info['k_red']:.9g},{g},{c}\n"
     )
-    (HERE / "table1.dat").write_text(
+    (out / "table1.dat").write_text(
         header("modified-and-fixed structure (paper Table 1): dynresp modes table1.dat "
                "--baseline baseline_modes.txt --normalize")
         + "INCLUDE 'modes.inc'\n" + fixed)
-    (HERE / "flutter.dat").write_text(
+    (out / "flutter.dat").write_text(
         header("baseline linear flutter, g-method (paper figure 10)")
         + "INCLUDE 'modes.inc'\nINCLUDE 'aero.inc'\n" + fixed
         + f"AERO,0,{vf:.1f},{rho},{refc},0.0\n"
@@ -119,10 +124,10 @@ def main() -> None:
     lines += ["grid:", f"  DFORCE.1.SCALE: {AMPLITUDES}", "boundary:", "  field: AERO.V",
               "  low: 80.0", "  high: 160.0", "  tol: 0.5", "  unstable: [divergent]", "jobs: 2",
               "output: study.h5", ""]
-    (HERE / "study.yaml").write_text("\n".join(lines))
+    (out / "study.yaml").write_text("\n".join(lines))
     print(f"k0 {k0} Nm/rad, KF {kf} Nm/rad, impulse T2 {t2 * 1e3:.3f} ms, slider initial "
           f"{fit['k_initial_slider']:.2f} Nm/rad")
 
 
 if __name__ == "__main__":
-    main()
+    main(Path(sys.argv[1]) if len(sys.argv) > 1 else HERE)
