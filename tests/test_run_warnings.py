@@ -1,0 +1,143 @@
+"""The run warnings and the NaN/Inf check, each triggered on purpose and asserted.
+
+A one-DOF oscillator (mass 2, its spring 400 in the loop, a fictitious spring 800 in the core
+cancelled until the SWITCH) is changed in one way per case, so that exactly one check fires:
+
+* tail_ratio: a STEP force (the response settles on a static deflection that has not died out
+  when the window ends);
+* closure residual: light damping (GDAMP 0.5, decay rate 0.125 1/s) in a window too short for
+  the impulse response to die out, so the FFT's circular convolution differs from the march;
+* unconverged steps: a USERFUN spring with a jump (-400 x - 50 sign x): at a zero crossing no
+  consistent loop value exists and the iterations stop at their limit;
+* Nyquist k: an aerodynamic table (QHHFILE) that ends at k = 0.05, far below the k = pi/DT
+  REFC/(2V) the window's FFT needs;
+* exit 3 from NaN/Inf in the march: a USERFUN that returns NaN after t = 1 s, and a loop gain of
+  -1e12 (the march overflows).
+
+The thresholds asserted are the documented ones (docs/results.md): tail_ratio > 0.02, closure
+residual > 1e-2, unconverged_steps > 0, k needed above the table's last k.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+import dynresp_py as dr
+from dynresp_py.cli import main
+from dynresp_py.solvers.diagnostics import TAIL_WARN
+
+BASE = """\
+MODE,1,0.0,2.0,0.0
+PHI,1,1,1.0
+GDAMP,1,1,4.0
+CELAS2,1,800.0,1,1
+TIMEF,1,0.0,16.0,0.002
+DFORCE,1,1,1,10.0,OMCOS,0.1,0.2
+SENSOR,X,1,1
+GAIN,CANCEL,X,800.0
+GAIN,SPRING,X,-400.0
+SUM,LOOPF,CANCEL,1.0,SPRING,1.0
+SWITCH,SW,LOOPF,10.0
+ACTUATOR,1,1,1,SW
+"""
+USER = """\
+import math
+
+
+class Jump:
+    \"\"\"A spring with a jump at x = 0: -400 x - 50 sign(x).\"\"\"
+
+    def evaluate(self, t, x):
+        return -400.0 * x - (50.0 if x > 0 else -50.0)
+
+    def commit(self, t, x):
+        pass
+
+
+class Nan:
+    \"\"\"The loop's spring, until it returns NaN after t = 1 s.\"\"\"
+
+    def evaluate(self, t, x):
+        return math.nan if t > 1.0 else -400.0 * x
+
+    def commit(self, t, x):
+        pass
+"""
+TAIL = "has not decayed by the end of the window"
+CLOSURE = "closure residual"
+UNCONV = "did not converge in the loop iterations"
+NYQUIST = "Nyquist"
+
+
+def deck(tmp_path: Path, *subs: tuple[str, str], extra: str = "") -> str:
+    text = BASE
+    for old, new in subs:
+        assert old in text
+        text = text.replace(old, new)
+    (tmp_path / "userwarn.py").write_text(USER)
+    p = tmp_path / "w.dat"
+    p.write_text(text + extra)
+    return str(p)
+
+
+def has(res, fragment: str) -> bool:
+    return any(fragment in w for w in res.warnings)
+
+
+def test_clean_run_has_no_warning(tmp_path: Path) -> None:
+    """The control: the unchanged oscillator decays inside the window and warns of nothing."""
+    res = dr.run(deck(tmp_path))
+    assert res.warnings == []
+    d = res.diagnostics
+    assert d["tail_ratio"] < TAIL_WARN and d["closure_residual"] < 1e-2 and d["unconverged_steps"] == 0
+
+
+def test_tail_ratio_warning(tmp_path: Path) -> None:
+    res = dr.run(deck(tmp_path, ("OMCOS,0.1,0.2", "STEP,0.1")))
+    assert res.diagnostics["tail_ratio"] > TAIL_WARN
+    assert has(res, TAIL) and f"tail_ratio {res.diagnostics['tail_ratio']:.3g}" in " ".join(res.warnings)
+    assert not has(res, CLOSURE) and not has(res, UNCONV)
+
+
+def test_closure_residual_warning(tmp_path: Path) -> None:
+    res = dr.run(deck(tmp_path, ("GDAMP,1,1,4.0", "GDAMP,1,1,0.5"), ("0.0,16.0,0.002", "0.0,10.3,0.002")))
+    assert res.diagnostics["closure_residual"] > 1e-2
+    assert has(res, CLOSURE) and not has(res, TAIL) and not has(res, UNCONV)
+
+
+def test_unconverged_steps_warning(tmp_path: Path) -> None:
+    res = dr.run(deck(tmp_path, ("GAIN,SPRING,X,-400.0", "USERFUN,SPRING,X,userwarn:Jump")))
+    n = res.diagnostics["unconverged_steps"]
+    assert n > 0
+    assert has(res, f"{n} steps {UNCONV}")
+
+
+def test_nyquist_k_warning(tmp_path: Path) -> None:
+    with h5py.File(tmp_path / "q.h5", "w") as f:
+        f.create_dataset("k", data=np.array([0.0, 0.05]))
+        f.create_dataset("qhh", data=np.zeros((2, 1, 1), dtype=complex))
+    res = dr.run(deck(tmp_path, extra="AERO,0,10.0,1.2,1.0\nQHHFILE,q.h5\n"))
+    k_nyq = np.pi / 0.002 * 1.0 / (2 * 10.0)  # pi/DT * REFC / (2 V)
+    assert res.diagnostics["k_needed"] == pytest.approx(k_nyq, rel=1e-12)
+    assert has(res, NYQUIST) and has(res, "goes up to k = 0.05")
+    # the same table reaching past the Nyquist k: no warning
+    with h5py.File(tmp_path / "q.h5", "w") as f:
+        f.create_dataset("k", data=np.array([0.0, 2 * k_nyq]))
+        f.create_dataset("qhh", data=np.zeros((2, 1, 1), dtype=complex))
+    assert not has(dr.run(deck(tmp_path, extra="AERO,0,10.0,1.2,1.0\nQHHFILE,q.h5\n")), NYQUIST)
+
+
+@pytest.mark.parametrize("sub", [("GAIN,SPRING,X,-400.0", "USERFUN,SPRING,X,userwarn:Nan"),
+                                 ("GAIN,SPRING,X,-400.0", "GAIN,SPRING,X,-1.0E12")], ids=["nan", "huge_gain"])
+def test_nan_in_the_march_exits_3(tmp_path: Path, sub: tuple[str, str]) -> None:
+    d = deck(tmp_path, sub)
+    out = tmp_path / "out.h5"
+    r = CliRunner().invoke(main, ["run", d, "-o", str(out)])
+    assert r.exit_code == 3, r.output
+    assert "NaN or Inf" in r.output and "Traceback" not in r.output
+    assert not out.exists()
