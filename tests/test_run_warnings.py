@@ -141,3 +141,34 @@ def test_nan_in_the_march_exits_3(tmp_path: Path, sub: tuple[str, str]) -> None:
     assert r.exit_code == 3, r.output
     assert "NaN or Inf" in r.output and "Traceback" not in r.output
     assert not out.exists()
+
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _exit3_message(args: list[str], tmp_path: Path) -> str:
+    out = tmp_path / "out.h5"
+    r = CliRunner().invoke(main, ["run", *args, "-o", str(out)])
+    assert r.exit_code == 3, r.output
+    assert not out.exists() and "Traceback" not in r.output
+    return r.output
+
+
+def test_unstable_core_advice_when_a_stiffer_fictitious_spring_helps(tmp_path: Path) -> None:
+    """The typical section at 80 m/s (above its 68.2 m/s flutter speed) with its fictitious pitch
+    spring removed: the core flutters, but with the pitch held fixed only the plunge is left,
+    which cannot flutter: the advice is the fictitious spring."""
+    msg = _exit3_message([str(ROOT / "decks/section/section_linear.dat"), "--set", "AERO.V=80",
+                          "--set", "CELAS2.102.K=0.0"], tmp_path)
+    assert "unstable at V = 80" in msg and "stiffen) a fictitious spring" in msg
+    assert "structure itself flutters" not in msg
+
+
+def test_unstable_core_advice_when_the_structure_itself_flutters(tmp_path: Path) -> None:
+    """The missile fin at 260 m/s: with the actuator's hinge held fixed the other fins still flutter
+    (their own bending-torsion flutter is near 200 m/s), so no fictitious spring can help and
+    the message says so instead of advising one."""
+    msg = _exit3_message([str(ROOT / "decks/missile_fin/fin_linear.dat"), "--set", "AERO.V=260"], tmp_path)
+    assert "structure itself flutters" in msg and "actuator DOFs held fixed" in msg
+    assert "no fictitious spring can make the core stable" in msg
+    assert "add (or stiffen)" not in msg

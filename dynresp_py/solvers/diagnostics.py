@@ -64,12 +64,67 @@ def core_stability(model: Any, lb: Any) -> dict[str, Any]:
     else:
         return out
     out["unstable"] = True
+    clamped = _clamped_pk_roots(model) if pk is not None else None
+    if clamped:
+        f_hz, gdamp, sigma = max(clamped, key=lambda root: root[2])
+        out["structure_flutters"] = True
+        out["message"] = (
+            f"the linear core is unstable at V = {model.velocity:g}: {what}. The structure itself flutters "
+            f"at this airspeed: with the loop's actuator DOFs held fixed (an infinitely stiff fictitious "
+            f"spring) p-k still finds a root at {f_hz:.4g} Hz with g = {gdamp:+.4g} (growth rate "
+            f"{sigma:.4g} 1/s), so no fictitious spring can make the core stable: the airspeed is above "
+            "the linear flutter speed of the rest of the structure (check it with dynresp flutter). Lower "
+            "the airspeed (for a study, its boundary's high end) or change the structure")
+        return out
     out["message"] = (
         f"the linear core is unstable at V = {model.velocity:g}: {what}. The IOM needs a stable linear "
         "block: add (or stiffen) a fictitious spring with CELAS2 on the nonlinear DOF, cancel it with a "
         "GAIN +K on that DOF's sensor in the loop, and SWITCH the loop off at the end of the simulation "
         "zone so the stiffened core decays")
     return out
+
+
+class _ProjectedAero:
+    """Q(ik) of an aerodynamic model in reduced coordinates xi = T eta: T^T Q T."""
+
+    def __init__(self, aero: Any, T: np.ndarray) -> None:
+        self._aero, self._T = aero, T
+        self.n = T.shape[1]
+        self.k_max = getattr(aero, "k_max", None)
+
+    def q_matrix(self, k: np.ndarray) -> np.ndarray:
+        q = self._aero.q_matrix(k)
+        return np.einsum("ia,kij,jb->kab", self._T, q, self._T)
+
+
+def _clamped_pk_roots(model: Any) -> list[tuple[float, float, float]] | None:
+    """The growing p-k roots of the core with every actuator DOF held fixed (the limit of an
+    infinitely stiff fictitious spring): the modal coordinates restricted to the null space of
+    the actuator rows. Empty when that structure is stable; None when it cannot be checked."""
+    rows = [a.column for a in getattr(model.graph, "actuators", [])]
+    if not rows or model.aero is None:
+        return None
+    from .flutter import flutter_analysis
+
+    R = np.atleast_2d(np.array(rows, dtype=float))
+    _, sv, vt = np.linalg.svd(R)
+    rank = int(np.sum(sv > 1e-12 * sv.max())) if sv.size else 0
+    T = vt[rank:].T
+    if T.shape[1] == 0:
+        return []
+    st = model.structure
+    M, K, C = (T.T @ X @ T for X in (st.GM, st.GK, st.GC))
+    try:
+        fl = flutter_analysis((M, K, C), _ProjectedAero(model.aero, T), model.refc, model.density,
+                              [model.velocity], method="PK")
+    except Exception:  # noqa: BLE001 - advisory only: the plain advice stands
+        return None
+    p = np.asarray(fl.eigenvalue)[0]
+    ok = np.asarray(fl.converged)[0].astype(bool)
+    g = np.asarray(fl.damping)[0]
+    f = np.asarray(fl.frequency)[0]
+    scale = 1e-7 * max(1.0, float(np.max(np.abs(p[ok])))) if ok.any() else 1e-7
+    return [(float(f[i]), float(g[i]), float(p[i].real)) for i in range(p.size) if ok[i] and p[i].real > scale]
 
 
 def _pk_roots(model: Any) -> list[tuple[float, float, float]] | None:
