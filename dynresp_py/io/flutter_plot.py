@@ -12,6 +12,26 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 
+def root_names(res: Any) -> list[str]:
+    """A name for each root: its dominant mode (the largest |eigenvector| component at the first
+    airspeed) and its frequency there, e.g. ``mode 2 (4.1 Hz)``; ``root r`` is added when two roots
+    share a dominant mode."""
+    nr = res.damping.shape[1]
+    vec = np.asarray(getattr(res, "vectors", np.zeros((0, 0, nr))))
+    names = []
+    for r in range(nr):
+        f0 = float(res.frequency[0, r]) if res.frequency.size else 0.0
+        if vec.ndim == 3 and vec.shape[0] and vec.shape[1]:
+            m = int(np.argmax(np.abs(vec[0, :, r]))) + 1
+            names.append(f"mode {m} ({f0:.3g} Hz)")
+        else:
+            names.append(f"root {r + 1} ({f0:.3g} Hz)")
+    for r, nm in enumerate(names):
+        if names.count(nm) > 1:
+            names[r] = f"{nm}, root {r + 1}"
+    return names
+
+
 def plot_flutter(res: Any, prefix: str, title: str | None = None, combined: bool = False) -> list[str]:
     """Write ``PREFIX_vg.png`` and ``PREFIX_vf.png`` (or one two-panel ``PREFIX_vgf.png`` when
     ``combined``); return the paths. Flutter crossings are marked with circles, divergence
@@ -30,21 +50,36 @@ def plot_flutter(res: Any, prefix: str, title: str | None = None, combined: bool
         f2, a2 = plt.subplots(figsize=(7, 4.5))
         axes = [(a1, "g"), (a2, "f")]
         figs = [(f1, f"{prefix}_vg.png"), (f2, f"{prefix}_vf.png")]
+    names = root_names(res)
     for ax, what in axes:
+        ylim = None
+        if what == "g":
+            lo = np.nanmin(res.damping) if res.damping.size else -1
+            hi = np.nanmax(res.damping) if res.damping.size else 1
+            ylim = (max(lo, -1.0) - 0.05, min(max(hi, 0.1), 1.0) + 0.05)
+        dashed_drawn = False
         for r in range(nr):
             y = res.damping[:, r] if what == "g" else res.frequency[:, r]
             c = colors[r % len(colors)]
             osc = np.asarray(res.frequency[:, r]) > 0
             # oscillatory stretches solid; zero-frequency stretches (g = 2 Re(p) L / V) dashed
-            label: str | None = f"root {r + 1}"
+            # the legend names a root only where it is drawn inside the axes
+            label: str | None = names[r]
             for mask, style in ((osc, "-"), (~osc, "--")):
+                visible = mask & np.isfinite(y)
+                if ylim is not None:
+                    visible &= (y >= ylim[0]) & (y <= ylim[1])
                 if not np.any(mask):
                     continue
+                if style == "--" and np.any(visible):
+                    dashed_drawn = True
                 if what == "f" and style == "--":   # the zero-frequency points, joined, unlabelled
                     ax.plot(V[mask], y[mask], "--", color=c, lw=1.5)
                 else:
-                    ax.plot(V, np.where(mask, y, np.nan), style, color=c, lw=1.5, label=label)
-                    label = None
+                    ax.plot(V, np.where(mask, y, np.nan), style, color=c, lw=1.5,
+                            label=label if np.any(visible) else None)
+                    if np.any(visible):
+                        label = None
             bad = ~np.asarray(res.converged[:, r], bool)
             if np.any(bad):
                 ax.plot(V[bad], y[bad], "o", mfc="none", color=c, ms=4)
@@ -58,15 +93,15 @@ def plot_flutter(res: Any, prefix: str, title: str | None = None, combined: bool
             if what == "g":
                 ax.annotate(f"divergence V = {vd:.4g}", (vd, 0.0), textcoords="offset points",
                             xytext=(8, -14), fontsize=8)
+        if dashed_drawn:
+            ax.plot([], [], "--", color="0.4", lw=1.5, label="dashed: zero-frequency root")
         if what == "g":
             ax.axhline(0.0, color="0.5", lw=0.8)
-            ax.set_ylabel("damping g (dashed: zero-frequency root)")
-            lo = np.nanmin(res.damping) if res.damping.size else -1
-            hi = np.nanmax(res.damping) if res.damping.size else 1
-            ax.set_ylim(max(lo, -1.0) - 0.05, min(max(hi, 0.1), 1.0) + 0.05)
+            ax.set_ylabel("damping g = 2 Re p / Im p (-)")
+            ax.set_ylim(*ylim)
         else:
-            ax.set_ylabel("frequency, Hz")
-        ax.set_xlabel("velocity")
+            ax.set_ylabel("frequency [Hz]")
+        ax.set_xlabel("airspeed V [deck units: m/s in SI decks]")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8, loc="best")
     axes[0][0].set_title(ttl)

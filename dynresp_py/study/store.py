@@ -223,6 +223,16 @@ def _num(x: float) -> str:
     return "" if x is None or (isinstance(x, float) and math.isnan(x)) else repr(float(x))
 
 
+_FIELD_UNITS = {"AERO.V": "airspeed, m/s in SI decks", "AERO.RHO": "air density, kg/m^3 in SI decks",
+                "SCALE": "force amplitude, N or N m in SI decks", "TOFF": "s", "DT": "s", "TWF": "s"}
+
+
+def _field_label(field: str) -> str:
+    """An axis label for a study field: the address and, where known, what it is and its unit."""
+    unit = _FIELD_UNITS.get(field) or _FIELD_UNITS.get(field.rsplit(".", 1)[-1])
+    return f"{field} ({unit})" if unit else f"{field} (deck units)"
+
+
 def write_plot(path: str, spec: StudySpec, points: list[Point], results: dict[int, PointResult]) -> None:
     """The boundary (or the peak) against the first grid axis, one curve per series (figure 17 style).
 
@@ -235,10 +245,12 @@ def write_plot(path: str, spec: StudySpec, points: list[Point], results: dict[in
     import matplotlib.pyplot as plt
 
     ykey = "boundary" if spec.boundary is not None else "peak"
-    ylabel = spec.boundary.field if spec.boundary is not None else "peak of the first SENSOR"
+    ylabel = _field_label(spec.boundary.field) if spec.boundary is not None else \
+        "peak of the first SENSOR (its units: rad or deck length)"
     axes = list(spec.grid)
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     curves: dict[tuple[Any, ...], list[tuple[Any, float, float, float]]] = {}
+    where: dict[tuple[Any, Any], str] = {}  # points without a boundary: ^ stable at high, v unstable at low
     for p in points:
         r = results[p.index]
         g = dict(p.grid)
@@ -246,6 +258,11 @@ def write_plot(path: str, spec: StudySpec, points: list[Point], results: dict[in
         x = g[axes[0]] if axes else p.series.name
         lo, hi = (r.stable, r.unstable) if spec.boundary is not None else (math.nan, math.nan)
         curves.setdefault(label, []).append((x, float(getattr(r, ykey)), lo, hi))
+        if spec.boundary is not None and not math.isfinite(r.boundary):
+            cls = {st.role: st.classification for st in r.steps}
+            where[(label, x)] = "^" if "stable" in (cls.get("high"), cls.get("widen-high")) else \
+                "v" if "unstable" in (cls.get("low"), cls.get("widen-low")) else "x"
+    missing: list[tuple[Any, float, str]] = []  # boundary points without a boundary: (x, edge, marker)
     numeric_x = bool(axes) and all(isinstance(x, int | float) for c in curves.values() for x, *_ in c)
     for label, pts in curves.items():
         name = ", ".join([label[0] or "study", *[f"{a}={v}" for a, v in label[1:]]]) if len(curves) > 1 or \
@@ -256,17 +273,32 @@ def write_plot(path: str, spec: StudySpec, points: list[Point], results: dict[in
             lo = np.array([v for *_, v, _ in pts])
             hi = np.array([v for *_, v in pts])
             err = np.vstack([ys - lo, hi - ys])
-            ax.errorbar(xs if numeric_x else list(map(str, xs)), ys, yerr=err, marker="o", capsize=3,
-                        label=name)
+            eb = ax.errorbar(xs if numeric_x else list(map(str, xs)), ys, yerr=err, marker="o", capsize=3,
+                             label=name)
+            color = eb.lines[0].get_color()
+            for x, y, _a, _b in pts:
+                if not math.isfinite(y):  # no boundary: a marker at the axis edge it lies beyond
+                    m = where.get((label, x), "x")
+                    missing.append((x, spec.boundary.high if m == "^" else spec.boundary.low, m))
+                    ax.plot([x if numeric_x else str(x)], [missing[-1][1]], m, ms=9, mfc="none",
+                            mew=1.5, color=color, clip_on=False)
         else:
             ax.plot(xs if numeric_x else list(map(str, xs)), ys, marker="o", label=name)
     if numeric_x:
         xv = np.array([x for c in curves.values() for x, *_ in c], dtype=float)
         if np.all(xv > 0) and xv.max() / xv.min() > 20:
             ax.set_xscale("log")
-    ax.set_xlabel(axes[0] if axes else "series")
+    ax.set_xlabel(_field_label(axes[0]) if axes else "series")
     ax.set_ylabel(ylabel)
     ax.grid(True, alpha=0.3)
+    if missing and spec.boundary is not None:
+        ax.set_ylim(spec.boundary.low, spec.boundary.high)
+        lo_, hi_ = spec.boundary.low, spec.boundary.high
+        for m, text in (("^", f"no boundary up to {hi_:g} (stable there)"),
+                        ("v", f"no boundary down to {lo_:g} (unstable there)"),
+                        ("x", "no boundary: a run failed or the response is not monotonic")):
+            if any(mm == m for *_, mm in missing):
+                ax.plot([], [], m, mfc="none", mew=1.5, color="0.3", label=text)
     if any(ln.get_label() and not ln.get_label().startswith("_") for ln in ax.get_lines()) or \
             ax.containers:
         handles, labels = ax.get_legend_handles_labels()
