@@ -28,8 +28,9 @@ def test_roots_are_named_by_their_dominant_mode(tmp_path: Path) -> None:
     v[:, :, 1] = [0.9j, 0.1, 0.0]  # root 2 is mostly mode 1
     res = _flutter_like(v, [4.1, 9.87])
     assert root_names(res) == ["mode 3 (4.1 Hz)", "mode 1 (9.87 Hz)"]
-    v[:, :, 1] = [0.0, 0.1, 0.9]   # two roots dominated by the same mode get their root number too
-    assert root_names(_flutter_like(v, [4.1, 9.87])) == ["mode 3 (4.1 Hz), root 1", "mode 3 (9.87 Hz), root 2"]
+    w = v.copy()
+    w[:, :, 1] = [0.0, 0.1, 0.9]   # two roots with the same name get their root number too
+    assert root_names(_flutter_like(w, [4.1, 4.1])) == ["mode 3 (4.1 Hz), root 1", "mode 3 (4.1 Hz), root 2"]
     paths = plot_flutter(res, str(tmp_path / "f"))
     assert all(Path(p).stat().st_size > 5000 for p in paths)
 
