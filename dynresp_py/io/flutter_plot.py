@@ -26,10 +26,7 @@ def root_names(res: Any) -> list[str]:
             names.append(f"mode {m} ({f0:.3g} Hz)")
         else:
             names.append(f"root {r + 1} ({f0:.3g} Hz)")
-    for r, nm in enumerate(names):
-        if names.count(nm) > 1:
-            names[r] = f"{nm}, root {r + 1}"
-    return names
+    return [f"{nm}, root {r + 1}" if names.count(nm) > 1 else nm for r, nm in enumerate(names)]
 
 
 def plot_flutter(res: Any, prefix: str, title: str | None = None, combined: bool = False) -> list[str]:
