@@ -142,6 +142,12 @@ def _nd(res):
 
 
 V_GRID = np.linspace(20.0, 100.0, 41)
+# Agreement with the exact flutter determinant (fsolve, xtol 1e-13): the two solve the same
+# equations, so they agree to their convergence tolerances: the roots' EPS (set to 1e-9 in these
+# tests; the default 1e-6 would justify only 3e-6), the crossing's bracket (1e-8 of V, p-k and g;
+# 1e-9, K) and the reference's xtol, times 3. Measured with EPS 1e-9: <= 7.3e-10 (speed and frequency).
+EPS = 1e-9
+EXACT_REL = 3.0 * (EPS + 1e-8 + 1e-13)
 
 
 # --- the textbook values ----------------------------------------------------------------------------
@@ -161,12 +167,12 @@ def test_section_jones_table_textbook_point(method):
 @pytest.mark.parametrize("method", ["PK", "G", "K"])
 def test_section_exact_theodorsen_strip_textbook_point(method):
     M, K = section()
-    res = flutter_analysis((M, K), strip_aero(), 2 * B, RHO, V_GRID, method=method)
+    res = flutter_analysis((M, K), strip_aero(), 2 * B, RHO, V_GRID, method=method, eps=EPS)
     VF, wF = theodorsen_flutter_exact()
     v, f, _ = res.crossings[0]
-    # against the exact flutter determinant: measured <= 5e-9 (speed), 9.3e-8 (frequency, p-k)
-    assert v == pytest.approx(VF, rel=3e-7)
-    assert 2 * np.pi * f == pytest.approx(wF, rel=3e-7)
+    # against the exact flutter determinant, to the tolerances of both (EXACT_REL above)
+    assert v == pytest.approx(VF, rel=EXACT_REL)
+    assert 2 * np.pi * f == pytest.approx(wF, rel=EXACT_REL)
     # and the rounded values quoted in the docstring are that root's
     assert VF / (B * W_TH) == pytest.approx(2.184, abs=5e-4)
     assert wF / W_TH == pytest.approx(0.649, abs=5e-4)
@@ -415,16 +421,16 @@ FLUTTER,1,{method},10
 
 def test_deck_stripth_flutter_and_overrides(tmp_path):
     path = _section_deck(tmp_path)
-    res = flutter(path)
+    res = flutter(path, overrides={"FLUTTER.1.EPS": EPS})
     VF, wF = theodorsen_flutter_exact()
-    v, f, _ = res.crossings[0]   # measured 5e-9, 9.3e-8 from the exact root
-    assert v == pytest.approx(VF, rel=3e-7) and 2 * np.pi * f == pytest.approx(wF, rel=3e-7)
+    v, f, _ = res.crossings[0]   # the exact root, to the tolerances of both (EXACT_REL)
+    assert v == pytest.approx(VF, rel=EXACT_REL) and 2 * np.pi * f == pytest.approx(wF, rel=EXACT_REL)
     assert len(res.velocity) == 31 and res.velocity[0] == 40.0 and res.velocity[-1] == 100.0
-    g = flutter(path, overrides={"FLUTTER.1.METHOD": "G"})
+    g = flutter(path, overrides={"FLUTTER.1.METHOD": "G", "FLUTTER.1.EPS": EPS})
     assert g.method == "G"
     np.testing.assert_allclose(g.crossings[0, :2], res.crossings[0, :2], rtol=1e-5)
     import dynresp_py as dr
-    api = dr.flutter(path)
+    api = dr.flutter(path, overrides={"FLUTTER.1.EPS": EPS})
     np.testing.assert_allclose(api.crossings, res.crossings)
 
 
@@ -493,14 +499,15 @@ def test_cli_flutter_writes_contract_file_and_figures(tmp_path):
 
     path = _section_deck(tmp_path)
     out = tmp_path / "out" / "fl.h5"
-    r = CliRunner().invoke(main, ["flutter", path, "-o", str(out), "--plot", "--set", "FLUTTER.1.METHOD=G"])
+    r = CliRunner().invoke(main, ["flutter", path, "-o", str(out), "--plot", "--set", "FLUTTER.1.METHOD=G",
+                                  "--set", f"FLUTTER.1.EPS={EPS}"])
     assert r.exit_code == 0, r.output
     assert "Flutter points" in r.output and "root 2" in r.output
     with h5py.File(out, "r") as f:
         v = f["/flutter/velocity"][()]
         assert f["/flutter/damping"].shape == (len(v), 2) and f["/flutter/frequency"].shape == (len(v), 2)
         c = f["/flutter/crossings"][()]
-        assert c.shape == (1, 3) and c[0, 0] == pytest.approx(theodorsen_flutter_exact()[0], rel=3e-7)
+        assert c.shape == (1, 3) and c[0, 0] == pytest.approx(theodorsen_flutter_exact()[0], rel=EXACT_REL)
         assert f["/flutter"].attrs["method"] == "G"
     assert (tmp_path / "out" / "fl_vg.png").stat().st_size > 1000
     assert (tmp_path / "out" / "fl_vf.png").stat().st_size > 1000
@@ -521,12 +528,13 @@ def test_cli_flutter_writes_contract_file_and_figures(tmp_path):
 def test_demo_decks(deck):
     """flutter.dat (Jones' C(k) tabulated): the textbook's 2.170 at 0.6443 (measured 1.7e-4, 5.2e-5
     from its 4 digits); flutter_stripth.dat (exact Theodorsen): the exact flutter determinant's root
-    (measured 5e-9, 9.3e-8)."""
+    (EXACT_REL: the deck run with FLUTTER EPS 1e-9)."""
     for method in ("PK", "G"):
-        res = flutter(os.path.join(DECKS, deck), method=method)
+        res = flutter(os.path.join(DECKS, deck), method=method,
+                      overrides={"FLUTTER.1.EPS": EPS} if deck == "flutter_stripth.dat" else None)
         u, w = _nd(res)
         if deck == "flutter.dat":
             assert u == pytest.approx(2.170, rel=5e-4) and w == pytest.approx(0.6443, rel=2e-4)
         else:
             VF, wF = theodorsen_flutter_exact()
-            assert u * B * W_TH == pytest.approx(VF, rel=3e-7) and w * W_TH == pytest.approx(wF, rel=3e-7)
+            assert u * B * W_TH == pytest.approx(VF, rel=EXACT_REL) and w * W_TH == pytest.approx(wF, rel=EXACT_REL)
