@@ -79,15 +79,16 @@ def test_dropping_the_direct_term_would_be_first_order() -> None:
 @pytest.mark.parametrize("N,leaf", [(1000, 16), (4096, 128), (777, 8)])
 def test_block_convolution_equals_brute_force(N: int, leaf: int) -> None:
     """The divide-and-conquer FFT convolution equals the O(N^2) sum, for any N and leaf size."""
-    model = dr.build_model(OSC, {"TIMEF.1.TWF": N * 0.002})
+    toff = 0.75 * N * 0.002  # the SWITCH inside the shortened window (a deck error outside it)
+    model = dr.build_model(OSC, {"TIMEF.1.TWF": N * 0.002, "SWITCH.SW.TOFF": toff})
     rng = np.random.default_rng(N)
     t = model.window.time
     h = (rng.normal(size=N) * np.exp(-t))[:, None, None] * 1e-3
     yl = rng.normal(size=(N, 1))
     prog = compile_graph(model.graph)
     u, sigs, _ = M.march(yl, h, prog, t, leaf=leaf)
-    # brute force: u = c * s with c = 800 - 400 before TOFF (10 s), 0 after
-    c = np.where(t < 10.0, 400.0, 0.0)
+    # brute force: u = c * s with c = 800 - 400 before TOFF, 0 after
+    c = np.where(t < toff, 400.0, 0.0)
     ub = np.zeros(N)
     for n in range(N):
         base = yl[n, 0] + np.dot(h[n:0:-1, 0, 0], ub[:n])

@@ -106,12 +106,19 @@ def test_userfun_bilinear_matches_the_equivalent_slider() -> None:
     hysteretic spring, i.e. a Maxwell slip model of one slider plus a parallel spring: the IOM
     run of its deck must match the reference integrated with that slider."""
     k_el, alpha_y, k_post = MS.BILINEAR
-    el = Slider((k_el - k_post, k_post), ((k_el - k_post) * alpha_y, 1e12))
-    ref = simulate(MS.BILINEAR_V, el, OneMinusCos(MS.BILINEAR_SCALE, MS.PULSE_T1, MS.PULSE_T2),
-                   MS.TWF - MS.TW0, MS.DT, toff=MS.TOFF, kf=MS.derived()["KF"], rtol=1e-10, p=P)
-    assert ref.n_events >= 2  # it does yield
-    res = dr.run(str(SECTION_DIR / "userfun_example" / "section_bilinear.dat"))
-    zone = res.time < MS.TOFF
-    err = nrms(np.asarray(res.signals["TH"])[zone], ref.alpha[zone])
-    print(f"USERFUN bilinear: normalized RMS error {err:.3e}")
-    assert err <= 2e-3   # measured 6.64e-4 (acceptance limit 3e-2)
+
+    def error(dt: float) -> float:
+        el = Slider((k_el - k_post, k_post), ((k_el - k_post) * alpha_y, 1e12))
+        ref = simulate(MS.BILINEAR_V, el, OneMinusCos(MS.BILINEAR_SCALE, MS.PULSE_T1, MS.PULSE_T2),
+                       MS.TWF - MS.TW0, dt, toff=MS.TOFF, kf=MS.derived()["KF"], rtol=1e-10, p=P)
+        assert ref.n_events >= 2  # it does yield
+        res = dr.run(str(SECTION_DIR / "userfun_example" / "section_bilinear.dat"),
+                     overrides=None if dt == MS.DT else {"TIMEF.1.DT": dt})
+        zone = res.time < MS.TOFF
+        return nrms(np.asarray(res.signals["TH"])[zone], ref.alpha[zone])
+
+    e1, e2 = error(MS.DT), error(MS.DT / 2)
+    print(f"USERFUN bilinear: normalized RMS error {e1:.3e} at DT, {e2:.3e} at DT/2")
+    # the discretization error at DT (measured 6.64e-4) x 3, and it falls with DT (second order)
+    assert e1 <= 2e-3
+    assert e2 <= e1 / 3.0
