@@ -162,7 +162,7 @@ declare(CardSpec(
         Field("T2", "real", default=0.0, doc="duration (OMCOS, SINE), s"),
         Field("TID", "int", default=0, doc="TABLED1 id (TYPE TABLE)"),
     ),
-    key=("SID",), group="time", example="DFORCE,1,1,5,10.0,OMCOS,0.0,0.078",
+    key=("SID",), linear_block=False, group="time", example="DFORCE,1,1,5,10.0,OMCOS,0.0,0.078",
 ))
 
 declare(CardSpec(
@@ -170,7 +170,7 @@ declare(CardSpec(
     fields=(_id("TID", "table id"),),
     repeat=Repeat((Field("X", "real", doc="abscissa (strictly increasing)"),
                    Field("Y", "real", doc="ordinate")), min_groups=1, end="ENDT", pos=10),
-    key=("TID",), group="time", example="TABLED1,1\n,0.0,1.0,0.01,0.5,ENDT",
+    key=("TID",), linear_block=False, group="time", example="TABLED1,1\n,0.0,1.0,0.01,0.5,ENDT",
 ))
 
 # --- nonlinear block -------------------------------------------------------
@@ -184,41 +184,48 @@ declare(CardSpec(
 declare(CardSpec(
     "GAIN", "NAME = K * IN.",
     fields=(_sig("NAME", "signal name"), _sig("IN", "input signal"), Field("K", "real", doc="gain")),
-    key=("NAME",), group="nonlinear", example="GAIN,CANCEL,TH,2.0E3",
+    key=("NAME",), linear_block=False, group="nonlinear", example="GAIN,CANCEL,TH,2.0E3",
 ))
 declare(CardSpec(
     "SUM", "NAME = S1 IN1 + S2 IN2 + ...",
     fields=(_sig("NAME", "signal name"),),
     repeat=Repeat((_sig("IN", "input signal"), Field("S", "real", default=1.0, doc="factor")), min_groups=1),
-    key=("NAME",), group="nonlinear", example="SUM,MT,CANCEL,1.0,MACT,-1.0",
+    key=("NAME",), linear_block=False, group="nonlinear", example="SUM,MT,CANCEL,1.0,MACT,-1.0",
 ))
 declare(CardSpec(
     "SWITCH", "NAME = IN for t < TOFF, 0 for t >= TOFF (the end of the simulation zone).",
     fields=(_sig("NAME", "signal name"), _sig("IN", "input signal"), Field("TOFF", "real", doc="switch-off time, s")),
-    key=("NAME",), group="nonlinear", example="SWITCH,SW,MT,2.0",
+    key=("NAME",), linear_block=False, group="nonlinear", example="SWITCH,SW,MT,2.0",
 ))
 declare(CardSpec(
     "NLGAIN", "NAME = G(IN) * IN, G read from TABLED1 TID at IN (a softening gain falls with amplitude).",
     fields=(_sig("NAME", "signal name"), _sig("IN", "input signal"), _id("TID", "TABLED1 id of G(IN)")),
-    key=("NAME",), group="nonlinear", example="NLGAIN,MACT,TH,5",
+    key=("NAME",), linear_block=False, group="nonlinear", example="NLGAIN,MACT,TH,5",
 ))
 declare(CardSpec(
     "NLTABLE", "NAME = T(IN), TABLED1 TID read at IN (a measured characteristic).",
     fields=(_sig("NAME", "signal name"), _sig("IN", "input signal"), _id("TID", "TABLED1 id")),
-    key=("NAME",), group="nonlinear", example="NLTABLE,MACT,TH,6",
+    key=("NAME",), linear_block=False, group="nonlinear", example="NLTABLE,MACT,TH,6",
 ))
 declare(CardSpec(
     "SLIDER", "Maxwell slip model: m_j(n) = clip(m_j(n-1) + Kj (IN(n) - IN(n-1)), -Fj, Fj), output sum_j m_j.",
     fields=(_sig("NAME", "signal name"), _sig("IN", "input signal")),
     repeat=Repeat((Field("K", "real", doc="element stiffness"),
                    Field("F", "real", doc="element slip force (> 0)", check=positive)), min_groups=1),
-    key=("NAME",), group="nonlinear", example="SLIDER,MHYS,TH,800.,2.0,600.,4.0",
+    key=("NAME",), linear_block=False, group="nonlinear", example="SLIDER,MHYS,TH,800.,2.0,600.,4.0",
 ))
 declare(CardSpec(
     "FREEPLAY", "NAME = K (IN - GAP/2) above GAP/2, K (IN + GAP/2) below -GAP/2, 0 inside.",
     fields=(_sig("NAME", "signal name"), _sig("IN", "input signal"), Field("K", "real", doc="stiffness"),
             Field("GAP", "real", doc="total gap width", check=nonnegative)),
-    key=("NAME",), group="nonlinear", example="FREEPLAY,MFP,TH,2.0E3,0.01",
+    key=("NAME",), linear_block=False, group="nonlinear", example="FREEPLAY,MFP,TH,2.0E3,0.01",
+))
+declare(CardSpec(
+    "NLCUBIC", "NAME = K1 IN + K3 IN^3 (a cubic spring: K3 > 0 hardens, K3 < 0 softens).",
+    fields=(_sig("NAME", "signal name"), _sig("IN", "input signal"),
+            Field("K1", "real", doc="linear stiffness (output units per input unit)"),
+            Field("K3", "real", doc="cubic stiffness (output units per input unit cubed)")),
+    key=("NAME",), linear_block=False, group="nonlinear", example="NLCUBIC,MCUB,TH,2.0E3,5.0E6",
 ))
 declare(CardSpec(
     "USERFUN", "A user element: TARGET 'package.module:Name' built once as Name(P1, P2, ...), "
@@ -226,7 +233,7 @@ declare(CardSpec(
     fields=(_sig("NAME", "signal name"), _sig("IN", "input signal"),
             Field("TARGET", "str", doc="package.module:Name, importable from the deck's folder or sys.path")),
     repeat=Repeat((Field("P", "any", doc="parameter passed to the constructor"),)),
-    key=("NAME",), group="nonlinear", example="USERFUN,MUSR,TH,bilinear:Bilinear,2.0E3,0.01,500.",
+    key=("NAME",), linear_block=False, group="nonlinear", example="USERFUN,MUSR,TH,bilinear:Bilinear,2.0E3,0.01,500.",
 ))
 declare(CardSpec(
     "PRELOAD", "Static initial load: SIG loaded monotonically from 0 to VALUE (or until signal ELEM reaches "
@@ -234,7 +241,7 @@ declare(CardSpec(
     fields=(_sig("SIG", "the loaded signal (e.g. the hinge-rotation sensor)"),
             Field("VALUE", "real", doc="static value of SIG, or of ELEM when ELEM is given"),
             _sig("ELEM", "optional signal whose static value is VALUE (a preload given as a moment)", None)),
-    key=("SIG",), group="nonlinear", example="PRELOAD,TH,0.01",
+    key=("SIG",), linear_block=False, group="nonlinear", example="PRELOAD,TH,0.01",
 ))
 declare(CardSpec(
     "ACTUATOR", "Closes the loop: generalized force += PHI(G,C)^T SCALE SIG(t).",
@@ -247,10 +254,10 @@ declare(CardSpec(
 
 declare(CardSpec(
     "OUTGRID", "Write the time history of DOF (G,C) to /outputs/G_C.",
-    fields=(_grid(), _comp()), key=("G", "C"), group="output", example="OUTGRID,1,3",
+    fields=(_grid(), _comp()), key=("G", "C"), linear_block=False, group="output", example="OUTGRID,1,3",
 ))
 declare(CardSpec(
     "LOOP", "Write the hysteresis loop Y(X) of two signals over the simulation zone.",
     fields=(_sig("NAME", "loop name"), _sig("X", "signal on the x axis"), _sig("Y", "signal on the y axis")),
-    key=("NAME",), group="output", example="LOOP,HYST,TH,MACT",
+    key=("NAME",), linear_block=False, group="output", example="LOOP,HYST,TH,MACT",
 ))

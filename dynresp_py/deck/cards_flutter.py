@@ -60,7 +60,7 @@ declare(CardSpec(
         Field("EPS", "real", default=1e-6, doc="convergence tolerance on each root's reduced frequency "
               "(relative)", check=positive),
     ),
-    key=("SID",), group="flutter", example="FLUTTER,1,PK,10",
+    key=("SID",), linear_block=False, group="flutter", example="FLUTTER,1,PK,10",
 ))
 
 declare(CardSpec(
@@ -68,7 +68,7 @@ declare(CardSpec(
     "A list of values (airspeeds for FLUTTER): F1 F2 ... or F1 THRU FN N (N evenly spaced values).",
     fields=(_id("SID", "list id"),),
     repeat=Repeat((Field("F", "any", doc="a value, or THRU in the second position"),), min_groups=1),
-    key=("SID",), group="flutter", post=_flfact_post, example="FLFACT,10,40.0,THRU,100.0,61",
+    key=("SID",), linear_block=False, group="flutter", post=_flfact_post, example="FLFACT,10,40.0,THRU,100.0,61",
 ))
 
 

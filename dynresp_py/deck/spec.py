@@ -68,6 +68,10 @@ class CardSpec:
     several fields for an entry card (PHI: ``("G", "C")``; not addressable by ID),
     ``()`` for a card that may appear only once (addressed ``CARD.FIELD``) when
     ``unique`` is True, or that may repeat without identity otherwise.
+    ``linear_block`` is False for a card whose fields change only the excitation, the
+    nonlinear block, the outputs or the flutter settings (never the structure, aero, airspeed,
+    window or the sensor and actuator DOFs): a study overriding only such cards keeps its
+    linear block.
     ``post`` is an optional hook ``(values, card) -> values`` run after typing, for
     layouts no declaration can say (FLFACT's ``V1 THRU VN N``).
     """
@@ -79,6 +83,7 @@ class CardSpec:
     key: tuple[str, ...] = ()
     unique: bool = False
     group: str = "misc"
+    linear_block: bool = True
     post: Callable[[dict[str, Any], Any], dict[str, Any]] | None = None
     example: str = ""
 

@@ -1,7 +1,8 @@
 """The signal graph of the nonlinear block (deck.md, "The nonlinear block").
 
-Each SENSOR, GAIN, SUM, SWITCH, NLGAIN, NLTABLE, SLIDER, FREEPLAY and USERFUN card
-defines one named signal from other signals. The graph is checked here (unknown
+Each card of an element kind (``nonlinear.kinds``: SENSOR, GAIN, SUM, SWITCH, NLGAIN,
+NLTABLE, SLIDER, FREEPLAY, USERFUN, NLCUBIC) defines one named signal from other signals;
+its inputs and parameters come from its kind's declaration. The graph is checked here (unknown
 names, a name defined twice, algebraic loops) and put in evaluation order; ACTUATOR
 cards close the loop through the linear block, PRELOAD cards set a static state.
 """
@@ -16,9 +17,11 @@ import numpy as np
 
 from ..deck.deck import Card, Deck, suggest
 from ..errors import DeckError
+from ..nonlinear.kinds import KINDS, SIGNAL_CARDS, table_arrays
 from .structure import Structure
 
-SIGNAL_CARDS = ("SENSOR", "GAIN", "SUM", "SWITCH", "NLGAIN", "NLTABLE", "SLIDER", "FREEPLAY", "USERFUN")
+__all__ = ["SIGNAL_CARDS", "Actuator", "Node", "Preload", "Sensor", "SignalGraph", "build_graph", "table_arrays"]
+
 
 
 @dataclass
@@ -32,6 +35,7 @@ class Node:
     inputs: list[str] = field(default_factory=list)
     weights: list[float] = field(default_factory=list)
     params: dict[str, Any] = field(default_factory=dict)
+    input_fields: list[str] = field(default_factory=list)  # the card field of each input
 
 
 @dataclass
@@ -84,27 +88,6 @@ class SignalGraph:
         return [nd.params["TOFF"] for nd in self.nodes if nd.kind == "SWITCH"]
 
 
-def _table(deck: Deck, card: Card, fname: str) -> tuple[np.ndarray, np.ndarray]:
-    tid = card[fname]
-    t = deck.find("TABLED1", tid)
-    if t is None:
-        have = ", ".join(str(c.ident) for c in deck.all("TABLED1")) or "none"
-        raise card.error(fname, f"TABLED1 {tid} does not exist (tables in the deck: {have})")
-    return table_arrays(t)
-
-
-def table_arrays(t: Card) -> tuple[np.ndarray, np.ndarray]:
-    """x, y of a TABLED1 card (units of its use), checked: x strictly increasing, else a DeckError."""
-    g = t.groups()
-    x = np.array([p["X"] for p in g], dtype=float)
-    y = np.array([p["Y"] for p in g], dtype=float)
-    bad = np.nonzero(np.diff(x) <= 0)[0]
-    if bad.size:
-        j = int(bad[0]) + 2
-        raise t.error(f"X{j}", f"x values must increase strictly ({x[j - 2]:g} then {x[j - 1]:g})")
-    return x, y
-
-
 def build_graph(deck: Deck, st: Structure) -> SignalGraph:
     """Check and order the signal graph of the deck (every problem a DeckError at its card)."""
     defs: dict[str, Node] = {}
@@ -115,31 +98,13 @@ def build_graph(deck: Deck, st: Structure) -> SignalGraph:
             if name in defs:
                 p = defs[name].card
                 raise c.error("NAME", f"signal {name} is already defined by {p.name} at {p.file}:{p.line}")
-            nd = Node(name, cname, c)
+            kind = KINDS[cname]
+            wired = kind.inputs(c)
+            nd = Node(name, cname, c, [ref for _, ref, _ in wired], [w for _, _, w in wired],
+                      kind.params(deck, c), [f for f, _, _ in wired])
             if cname == "SENSOR":
                 order = {"DISP": 0, "VELO": 1, "ACCE": 2}[c["TYPE"]]
                 sensors.append(Sensor(name, st.row(c["G"], c["C"], c), order, (c["G"], c["C"])))
-            elif cname == "GAIN":
-                nd.inputs, nd.weights = [c["IN"]], [c["K"]]
-            elif cname == "SUM":
-                groups = c.groups()
-                nd.inputs = [g["IN"] for g in groups]
-                nd.weights = [g["S"] for g in groups]
-            else:
-                nd.inputs, nd.weights = [c["IN"]], [1.0]
-                if cname == "SWITCH":
-                    nd.params["TOFF"] = c["TOFF"]
-                elif cname in ("NLGAIN", "NLTABLE"):
-                    nd.params["x"], nd.params["y"] = _table(deck, c, "TID")
-                elif cname == "SLIDER":
-                    groups = c.groups()
-                    nd.params["K"] = np.array([g["K"] for g in groups], dtype=float)
-                    nd.params["F"] = np.array([g["F"] for g in groups], dtype=float)
-                elif cname == "FREEPLAY":
-                    nd.params["K"], nd.params["GAP"] = c["K"], c["GAP"]
-                elif cname == "USERFUN":
-                    nd.params["TARGET"] = c["TARGET"]
-                    nd.params["P"] = [g["P"] for g in c.groups()]
             defs[name] = nd
 
     def check_ref(c: Card, fname: str, ref: str | None) -> None:
@@ -148,11 +113,8 @@ def build_graph(deck: Deck, st: Structure) -> SignalGraph:
             raise c.error(fname, f"unknown signal {ref}{suggest(ref, defs)}; signals defined: {known}")
 
     for nd in defs.values():
-        if nd.kind == "SUM":
-            for j, ref in enumerate(nd.inputs, start=1):
-                check_ref(nd.card, f"IN{j}", ref)
-        elif nd.inputs:
-            check_ref(nd.card, "IN", nd.inputs[0])
+        for fname, ref in zip(nd.input_fields, nd.inputs, strict=True):
+            check_ref(nd.card, fname, ref)
 
     ts: graphlib.TopologicalSorter[str] = graphlib.TopologicalSorter()
     for nd in defs.values():

@@ -10,10 +10,11 @@ than three arrays per call (each array argument costs reference counting). Decks
 USERFUN element evaluate the ranges between user nodes with the same :func:`eval_nodes`
 and call the user's objects in between (``Program.evaluate``).
 
-Semantics (deck.md): SLIDER elements are Maxwell slip elements in incremental form,
+Each element kind is declared once in :mod:`.kinds` (its opcode, parameters and packing);
+its kernel function is here. Semantics (deck.md): SLIDER elements are Maxwell slip elements in incremental form,
 ``m_j(n) = clip(m_j(n-1) + K_j (x(n) - x(n-1)), -F_j, F_j)``; NLGAIN ``G(x) x`` and
 NLTABLE ``T(x)`` read a TABLED1 with linear interpolation held flat beyond its ends;
-FREEPLAY ``K (x -/+ GAP/2)`` outside the gap. With a PRELOAD every nonlinear element
+FREEPLAY ``K (x -/+ GAP/2)`` outside the gap; NLCUBIC ``K1 x + K3 x^3``. With a PRELOAD every nonlinear element
 is evaluated at ``static_in + increment`` and returns ``output - static_out``.
 """
 
@@ -28,16 +29,80 @@ import numpy as np
 from numba import njit
 
 from ..errors import DeckError
+from .kinds import KINDS
 
-OP_SENSOR, OP_GAIN, OP_SUM, OP_SWITCH, OP_NLGAIN, OP_NLTABLE, OP_SLIDER, OP_FREEPLAY, OP_USER = range(9)
-OPCODES = {"SENSOR": OP_SENSOR, "GAIN": OP_GAIN, "SUM": OP_SUM, "SWITCH": OP_SWITCH, "NLGAIN": OP_NLGAIN,
-           "NLTABLE": OP_NLTABLE, "SLIDER": OP_SLIDER, "FREEPLAY": OP_FREEPLAY, "USERFUN": OP_USER}
+# The opcodes come from the element declarations (``nonlinear.kinds``); the kernel's dispatch
+# compares them for equality only. Numba freezes these globals when it compiles.
+OP_SENSOR, OP_GAIN, OP_SUM, OP_SWITCH = (KINDS[n].opcode for n in ("SENSOR", "GAIN", "SUM", "SWITCH"))
+OP_NLGAIN, OP_NLTABLE, OP_SLIDER, OP_FREEPLAY = (KINDS[n].opcode for n in ("NLGAIN", "NLTABLE", "SLIDER",
+                                                                             "FREEPLAY"))
+OP_USER, OP_NLCUBIC = KINDS["USERFUN"].opcode, KINDS["NLCUBIC"].opcode
+OPCODES = {n: k.opcode for n, k in KINDS.items()}
 
 
 # Header of the packed integer program ``ip`` (offsets into ip, fp and ws)
 H_K, H_NA, H_NS, H_OPS, H_INPTR, H_INIDX, H_RPPTR, H_STPTR, H_SENSOF, H_ACT, H_INW, H_RPAR, H_STATE, H_TRIAL, \
     H_XPREV, H_SIN, H_SOUT, H_SIG, H_XIN, H_SENS = range(20)
 HEADER = 20
+
+
+# --- the kernel functions, one per element kind ---------------------------------------
+# A nonlinear element reads the absolute input ``xa`` (static + increment) and its packed
+# parameters ``fp[r0:r1]`` (laid out by its ``ElementKind.pack``) and returns its output.
+
+@njit(cache=True, error_model="numpy", inline="always")
+def table_value(xa: float, fp: np.ndarray, r0: int, r1: int) -> float:
+    """TABLED1 ``x = fp[r0:r0+m]``, ``y = fp[r0+m:r1]`` at ``xa``: linear, held flat beyond the ends."""
+    m = (r1 - r0) // 2
+    if xa <= fp[r0]:
+        return fp[r0 + m]
+    if xa >= fp[r0 + m - 1]:
+        return fp[r0 + 2 * m - 1]
+    lo = 0
+    hi = m - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if fp[r0 + mid] <= xa:
+            lo = mid
+        else:
+            hi = mid
+    x0 = fp[r0 + lo]
+    return fp[r0 + m + lo] + (fp[r0 + m + hi] - fp[r0 + m + lo]) * (xa - x0) / (fp[r0 + hi] - x0)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def freeplay_value(xa: float, fp: np.ndarray, r0: int) -> float:
+    """FREEPLAY ``K = fp[r0]``, ``GAP = fp[r0+1]``: K (xa -/+ GAP/2) outside the gap, 0 inside."""
+    half = 0.5 * fp[r0 + 1]
+    if xa > half:
+        return fp[r0] * (xa - half)
+    if xa < -half:
+        return fp[r0] * (xa + half)
+    return 0.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def cubic_value(xa: float, fp: np.ndarray, r0: int) -> float:
+    """NLCUBIC ``K1 = fp[r0]``, ``K3 = fp[r0+1]``: K1 xa + K3 xa^3."""
+    return fp[r0] * xa + fp[r0 + 1] * (xa * xa * xa)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def slider_value(dx: float, fp: np.ndarray, r0: int, r1: int, ws: np.ndarray, st: int, tr: int) -> float:
+    """SLIDER (Maxwell slip) ``K_j = fp[r0:r0+ne]``, ``F_j = fp[r0+ne:r1]``: trial moments
+    ``ws[tr+j] = clip(ws[st+j] + K_j dx, -F_j, F_j)`` from the committed ones; returns their sum."""
+    ne = (r1 - r0) // 2
+    out = 0.0
+    for j in range(ne):
+        fj = fp[r0 + ne + j]
+        mj = ws[st + j] + fp[r0 + j] * dx
+        if mj > fj:
+            mj = fj
+        elif mj < -fj:
+            mj = -fj
+        ws[tr + j] = mj
+        out += mj
+    return out
 
 
 @njit(cache=True, error_model="numpy")
@@ -70,60 +135,33 @@ def eval_nodes(k0: int, k1: int, ip: np.ndarray, fp: np.ndarray, ws: np.ndarray,
             continue
         else:
             xa = ws[o_sin + k] + x
-            if op == OP_NLGAIN or op == OP_NLTABLE:
-                # TABLED1: linear interpolation, held flat beyond the ends
-                m = (r1 - r0) // 2
-                if xa <= fp[r0]:
-                    g = fp[r0 + m]
-                elif xa >= fp[r0 + m - 1]:
-                    g = fp[r0 + 2 * m - 1]
-                else:
-                    lo = 0
-                    hi = m - 1
-                    while hi - lo > 1:
-                        mid = (lo + hi) // 2
-                        if fp[r0 + mid] <= xa:
-                            lo = mid
-                        else:
-                            hi = mid
-                    x0 = fp[r0 + lo]
-                    g = fp[r0 + m + lo] + (fp[r0 + m + hi] - fp[r0 + m + lo]) * (xa - x0) / (fp[r0 + hi] - x0)
-                out = g * xa if op == OP_NLGAIN else g
+            if op == OP_NLGAIN:
+                out = table_value(xa, fp, r0, r1) * xa
+            elif op == OP_NLTABLE:
+                out = table_value(xa, fp, r0, r1)
             elif op == OP_FREEPLAY:
-                half = 0.5 * fp[r0 + 1]
-                if xa > half:
-                    out = fp[r0] * (xa - half)
-                elif xa < -half:
-                    out = fp[r0] * (xa + half)
-                else:
-                    out = 0.0
-            else:  # OP_SLIDER: Maxwell slip, incremental from the committed state
-                dx = xa - ws[o_xprev + k]
-                ne = (r1 - r0) // 2
+                out = freeplay_value(xa, fp, r0)
+            elif op == OP_NLCUBIC:
+                out = cubic_value(xa, fp, r0)
+            elif op == OP_SLIDER:  # incremental from the committed state
                 s0 = ip[o_stptr + k]
+                out = slider_value(xa - ws[o_xprev + k], fp, r0, r1, ws, o_state + s0, o_trial + s0)
+            else:
                 out = 0.0
-                for j in range(ne):
-                    fj = fp[r0 + ne + j]
-                    mj = ws[o_state + s0 + j] + fp[r0 + j] * dx
-                    if mj > fj:
-                        mj = fj
-                    elif mj < -fj:
-                        mj = -fj
-                    ws[o_trial + s0 + j] = mj
-                    out += mj
             out -= ws[o_sout + k]
         ws[o_sig + k] = out
 
 
 @njit(cache=True, error_model="numpy")
 def commit_nodes(ip: np.ndarray, ws: np.ndarray) -> None:
-    """Accept the last trial evaluation as the committed step (slider states, absolute inputs)."""
-    o_ops, o_stptr, o_state, o_trial = ip[H_OPS], ip[H_STPTR], ip[H_STATE], ip[H_TRIAL]
+    """Accept the last trial evaluation as the committed step (element states, absolute inputs).
+
+    Every state slot is committed (trial -> state); only stateful kinds have slots."""
+    o_stptr, o_state, o_trial = ip[H_STPTR], ip[H_STATE], ip[H_TRIAL]
     o_xprev, o_sin, o_xin = ip[H_XPREV], ip[H_SIN], ip[H_XIN]
     for k in range(ip[H_K]):
-        if ip[o_ops + k] == OP_SLIDER:
-            for j in range(ip[o_stptr + k], ip[o_stptr + k + 1]):
-                ws[o_state + j] = ws[o_trial + j]
+        for j in range(ip[o_stptr + k], ip[o_stptr + k + 1]):
+            ws[o_state + j] = ws[o_trial + j]
         ws[o_xprev + k] = ws[o_sin + k] + ws[o_xin + k]
 
 
@@ -166,6 +204,9 @@ class Program:
         v = [self.ws[wo[i]:wo[i + 1]] for i in range(len(sizes))]
         self.state, self.trial, self.xprev, self.static_in, self.static_out, self.sig, self.xin, self.sens = v
         self.ops = np.asarray(ops, dtype=np.int64)
+        by_op = {kd.opcode: kd for kd in KINDS.values()}
+        self.nonlinear = np.array([by_op[op].nonlinear for op in ops], dtype=bool)
+        """Per node: True when its kind is evaluated at static + increment under a PRELOAD."""
         self._user_order = sorted(users)
         # the user objects' commit methods, looked up once (a commit runs at every accepted step)
         self._user_commits = [(k, users[k].commit) for k in self._user_order if hasattr(users[k], "commit")]
@@ -210,6 +251,11 @@ class Program:
                 commit(t, x)
             except Exception as e:  # noqa: BLE001 - user code: report it at its card
                 raise self._user_error(k, "commit", t, x, e) from None
+
+    def commit_users_static(self, t: float) -> None:
+        """Commit every user element at its static input (the end of a PRELOAD's static loading)."""
+        for k, commit in self._user_commits:
+            commit(t, float(self.static_in[k]))
 
     def _user_error(self, k: int, what: str, t: float, x: float, e: Exception) -> Exception:
         """A DeckError at the USERFUN card whose code raised ``e``."""
@@ -265,19 +311,10 @@ def compile_graph(graph: Any) -> Program:
             in_idx.append(index[ref])
             in_w.append(w)
         in_ptr.append(len(in_idx))
-        nst = 0
-        if nd.kind == "SWITCH":
-            rpar.append(nd.params["TOFF"])
-        elif nd.kind in ("NLGAIN", "NLTABLE"):
-            rpar.extend(nd.params["x"])
-            rpar.extend(nd.params["y"])
-        elif nd.kind == "SLIDER":
-            rpar.extend(nd.params["K"])
-            rpar.extend(nd.params["F"])
-            nst = len(nd.params["K"])
-        elif nd.kind == "FREEPLAY":
-            rpar.extend([nd.params["K"], nd.params["GAP"]])
-        elif nd.kind == "USERFUN":
+        kind = KINDS[nd.kind]
+        par, nst = kind.pack(nd.params)
+        rpar.extend(par)
+        if nd.kind == "USERFUN":
             folder = nd.card.directory or os.path.dirname(os.path.abspath(nd.card.file))
             users[k] = load_user_element(nd.params["TARGET"], nd.params["P"], folder, nd.card)
             user_cards[k] = nd.card
@@ -360,14 +397,12 @@ def apply_preloads(prog: Program, graph: Any, t0: float, nsteps: int = 400) -> N
     static = prog.sig.copy()
     prog.static_values = static
     # each nonlinear node: its static input and output; linear nodes act on increments
-    nonlinear = prog.ops >= OP_NLGAIN
-    prog.static_in[:] = np.where(nonlinear, prog.xin, 0.0)
-    prog.static_out[:] = np.where(nonlinear, static, 0.0)
+    prog.static_in[:] = np.where(prog.nonlinear, prog.xin, 0.0)
+    prog.static_out[:] = np.where(prog.nonlinear, static, 0.0)
     prog.xprev[:] = prog.static_in
     prog.sig[:] = 0.0
     prog.xin[:] = 0.0
-    for k, commit in prog._user_commits:
-        commit(t0, float(prog.static_in[k]))
+    prog.commit_users_static(t0)
 
 
 def _eval_forced(prog: Program, t: float, forced: np.ndarray) -> np.ndarray:

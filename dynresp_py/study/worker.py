@@ -24,14 +24,12 @@ import traceback
 from dataclasses import dataclass
 from typing import Any
 
+from ..deck.cards import all_cards
 from ..errors import DynrespError
 
-# Cards whose fields change only the excitation or the nonlinear block: overriding them keeps
-# the linear block (structure, aero, airspeed, window, sensor and actuator DOFs) as it is.
-NONLINEAR_CARDS = frozenset({
-    "DFORCE", "TABLED1", "GAIN", "SUM", "SWITCH", "NLGAIN", "NLTABLE", "SLIDER", "FREEPLAY", "USERFUN",
-    "PRELOAD", "OUTGRID", "LOOP", "FLUTTER", "FLFACT",
-})
+# Cards whose fields change only the excitation or the nonlinear block (declared with
+# ``linear_block=False``): overriding them keeps the linear block as it is.
+NONLINEAR_CARDS = frozenset(n for n, c in all_cards().items() if not c.linear_block)
 
 
 @dataclass

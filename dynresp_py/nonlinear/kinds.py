@@ -1,0 +1,148 @@
+"""One declaration per signal-element kind: card -> node parameters -> packed arrays -> opcode.
+
+Every element of the nonlinear block (deck.md, "The nonlinear block") is an
+:class:`ElementKind` in :data:`KINDS`, in the order the graph builder reads the cards. The
+graph builder (``model.graph``) takes a node's inputs and parameters from its kind, the
+packer (``nonlinear.elements.compile_graph``) its real parameters and state size, the
+compiled kernel its opcode, and a PRELOAD its ``nonlinear`` flag. The card syntax itself
+is declared once in ``deck/cards_core.py``; the kernel function that evaluates the element
+lives in ``nonlinear/elements.py`` (dispatched on :attr:`ElementKind.opcode`).
+
+Adding an element: declare its card, add one :class:`ElementKind` here, and write its kernel
+function in ``nonlinear/elements.py`` (CONTRIBUTING.md, "Adding a nonlinear element").
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+Params = dict[str, Any]
+DescribingFunction = Callable[[Params, float], complex]
+
+
+@dataclass(frozen=True)
+class ElementKind:
+    """The declaration of one element kind.
+
+    ``card``: the card name (declared in ``deck/cards_*.py``). ``opcode``: the integer the
+    compiled kernel dispatches on (unique, explicit; never compared by order).
+    ``inputs(card)``: the node's input signals as ``(field, signal, weight)`` triples (its input
+    is ``sum(weight * signal)``). ``params(deck, card)``: the node parameters (a dict, in the
+    card's units). ``pack(params)``: the real parameters written into the program's ``rpar``
+    (a list of floats, read by the kernel function from ``fp[r0:r1]``) and the number of state
+    slots the element commits at every accepted step. ``nonlinear``: evaluated at
+    ``static_in + increment`` and returning ``output - static_out`` when the deck has a
+    PRELOAD (linear kinds act on increments directly). ``stateful``: has committed state
+    (then ``pack`` returns a positive state size). ``describing``: the describing function
+    ``f(params, amplitude) -> complex`` (first harmonic of the output over the amplitude of a
+    sinusoidal input, input units), or None when the kind has none yet.
+    """
+
+    card: str
+    opcode: int
+    inputs: Callable[[Any], list[tuple[str, str, float]]]
+    params: Callable[[Any, Any], Params]
+    pack: Callable[[Params], tuple[list[float], int]]
+    nonlinear: bool = True
+    stateful: bool = False
+    describing: DescribingFunction | None = None
+
+
+def table_arrays(t: Any) -> tuple[np.ndarray, np.ndarray]:
+    """x, y of a TABLED1 card (units of its use), checked: x strictly increasing, else a DeckError."""
+    g = t.groups()
+    x = np.array([p["X"] for p in g], dtype=float)
+    y = np.array([p["Y"] for p in g], dtype=float)
+    bad = np.nonzero(np.diff(x) <= 0)[0]
+    if bad.size:
+        j = int(bad[0]) + 2
+        raise t.error(f"X{j}", f"x values must increase strictly ({x[j - 2]:g} then {x[j - 1]:g})")
+    return x, y
+
+
+def table_of(deck: Any, card: Any, fname: str) -> tuple[np.ndarray, np.ndarray]:
+    """x, y of the TABLED1 named by field ``fname`` of ``card`` (a DeckError at that field if absent)."""
+    tid = card[fname]
+    t = deck.find("TABLED1", tid)
+    if t is None:
+        have = ", ".join(str(c.ident) for c in deck.all("TABLED1")) or "none"
+        raise card.error(fname, f"TABLED1 {tid} does not exist (tables in the deck: {have})")
+    return table_arrays(t)
+
+
+# --- the small builders shared by several kinds -----------------------------
+
+def _no_inputs(card: Any) -> list[tuple[str, str, float]]:
+    return []
+
+
+def _one_input(card: Any) -> list[tuple[str, str, float]]:
+    return [("IN", card["IN"], 1.0)]
+
+
+def _no_params(deck: Any, card: Any) -> Params:
+    return {}
+
+
+def _nothing(params: Params) -> tuple[list[float], int]:
+    return [], 0
+
+
+def _table_params(deck: Any, card: Any) -> Params:
+    x, y = table_of(deck, card, "TID")
+    return {"x": x, "y": y}
+
+
+def _table_pack(p: Params) -> tuple[list[float], int]:
+    return [*p["x"], *p["y"]], 0
+
+
+def _slider_params(deck: Any, card: Any) -> Params:
+    groups = card.groups()
+    return {"K": np.array([g["K"] for g in groups], dtype=float),
+            "F": np.array([g["F"] for g in groups], dtype=float)}
+
+
+KINDS: dict[str, ElementKind] = {}
+
+
+def element(kind: ElementKind) -> ElementKind:
+    """Register one element kind (a card and an opcode may be declared only once)."""
+    if kind.card in KINDS:
+        raise ValueError(f"element {kind.card} declared twice")
+    if any(k.opcode == kind.opcode for k in KINDS.values()):
+        raise ValueError(f"opcode {kind.opcode} of {kind.card} is already taken")
+    KINDS[kind.card] = kind
+    return kind
+
+
+# The declarations. Their order is the order the graph builder reads the cards (it fixes the
+# evaluation order among independent signals, so it is kept).
+
+SENSOR = element(ElementKind(
+    "SENSOR", 0, _no_inputs, _no_params, _nothing, nonlinear=False))
+GAIN = element(ElementKind(
+    "GAIN", 1, lambda c: [("IN", c["IN"], c["K"])], _no_params, _nothing, nonlinear=False))
+SUM = element(ElementKind(
+    "SUM", 2, lambda c: [(f"IN{j}", g["IN"], g["S"]) for j, g in enumerate(c.groups(), start=1)],
+    _no_params, _nothing, nonlinear=False))
+SWITCH = element(ElementKind(
+    "SWITCH", 3, _one_input, lambda d, c: {"TOFF": c["TOFF"]}, lambda p: ([p["TOFF"]], 0), nonlinear=False))
+NLGAIN = element(ElementKind("NLGAIN", 4, _one_input, _table_params, _table_pack))
+NLTABLE = element(ElementKind("NLTABLE", 5, _one_input, _table_params, _table_pack))
+SLIDER = element(ElementKind(
+    "SLIDER", 6, _one_input, _slider_params, lambda p: ([*p["K"], *p["F"]], len(p["K"])), stateful=True))
+FREEPLAY = element(ElementKind(
+    "FREEPLAY", 7, _one_input, lambda d, c: {"K": c["K"], "GAP": c["GAP"]}, lambda p: ([p["K"], p["GAP"]], 0)))
+USERFUN = element(ElementKind(
+    "USERFUN", 8, _one_input, lambda d, c: {"TARGET": c["TARGET"], "P": [g["P"] for g in c.groups()]},
+    _nothing))
+NLCUBIC = element(ElementKind(
+    "NLCUBIC", 9, _one_input, lambda d, c: {"K1": c["K1"], "K3": c["K3"]}, lambda p: ([p["K1"], p["K3"]], 0)))
+
+SIGNAL_CARDS: tuple[str, ...] = tuple(KINDS)
+"""Every card that defines a signal, in the order the graph builder reads them."""
