@@ -1,7 +1,7 @@
 """The one family of exceptions dynresp-py raises on purpose.
 
 Every error a user can cause is a :class:`DynrespError`. The command line turns a
-:class:`DeckError` into exit status 2 and a :class:`NumericalCheckError` into exit
+:class:`DeckError` or a :class:`UsageError` into exit status 2 and a :class:`NumericalCheckError` into exit
 status 3, each printed as one message with no traceback.
 """
 
@@ -46,6 +46,17 @@ class DeckError(DynrespError):
                 what += f" {self.field}"
             what += ": "
         return f"{where}{what}{self.message}"
+
+
+class UsageError(DynrespError):
+    """A bad command-line argument or option that is not about a deck (a shard spec, a scheduler
+    address, a runner name). ``option`` names it; ``str(err)`` is ``--shard: expected I/N ...``.
+    Exit status 2, like a DeckError."""
+
+    def __init__(self, message: str, option: str | None = None) -> None:
+        self.message = message
+        self.option = option
+        super().__init__(f"{option}: {message}" if option else message)
 
 
 class NumericalCheckError(DynrespError):

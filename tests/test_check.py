@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+from dynresp_py.cli.study import check_cmd
 from dynresp_py.study.check import check_suite, reference_path
-from dynresp_py.study.cli import check_cmd
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

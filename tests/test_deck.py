@@ -17,9 +17,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from dynresp_py.deck.cards import all_cards
-from dynresp_py.deck.deck import Deck, loads_deck, parse_set_options
+from dynresp_py.deck.deck import Deck, loads_deck
 from dynresp_py.deck.spec import REQUIRED, CardSpec, Field
 from dynresp_py.errors import DeckError
+from dynresp_py.overrides import parse_set_options
 
 # The cards of deck.md that the core (this issue) owns; FLUTTER/FLFACT/STRIPTH and the DLM
 # cards are declared by their own modules and covered by the property test below.

@@ -158,7 +158,7 @@ def test_cli_bad_study_exits_2_without_traceback(tmp_path):
     write(tmp_path, "d.dat", "AERO,,1.0,1.0\n")
     path = write(tmp_path, "s.yaml", "deck: d.dat\nboundary: {field: AERO.V, low: 1, high: 2, tol: 0}\n")
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([ROOT, HERE]))
-    cmd = [sys.executable, "-c", "from dynresp_py.study.cli import sweep_cmd; sweep_cmd()", path]
+    cmd = [sys.executable, "-c", "from dynresp_py.cli.study import sweep_cmd; sweep_cmd()", path]
     p = subprocess.run(cmd,
                        capture_output=True, text=True, env=env, stdin=subprocess.DEVNULL, timeout=60)
     assert p.returncode == 2
@@ -283,7 +283,7 @@ def test_sigint_interrupts_and_resumes_from_the_cli(fake_study, tmp_path):
     """A real interruption (SIGINT to the command) keeps the runs made; the rerun makes only the rest."""
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([ROOT, HERE]), FAKE_DELAY="0.05")
     out = str(tmp_path / "cli.h5")
-    cmd = [sys.executable, "-c", "from dynresp_py.study.cli import sweep_cmd; sweep_cmd()", fake_study,
+    cmd = [sys.executable, "-c", "from dynresp_py.cli.study import sweep_cmd; sweep_cmd()", fake_study,
            "-o", out, "--runner", "test_study:slow_fake_runner", "-j", "1"]
     p = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True)

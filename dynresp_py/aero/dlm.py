@@ -447,13 +447,3 @@ def recommended_k_max(boxes: Boxes, refc: float) -> float:
     """
     dx = float(np.max(box_geometry(boxes)["l"]))
     return 0.08 * np.pi * float(refc) / dx
-
-
-def aero_from_deck(deck: Any, structure: Any) -> Any:
-    """The doublet-lattice :class:`~dynresp_py.aero.base.AeroModel` of a deck with CAERO1 cards.
-
-    See :func:`dynresp_py.aero.dlm_aero.aero_from_deck` (this is the model builder's entry point).
-    """
-    from .dlm_aero import aero_from_deck as _impl
-
-    return _impl(deck, structure)

@@ -108,6 +108,11 @@ class Deck:
     path: str
     cards: list[Card]
     overrides: dict[str, Any] = field(default_factory=dict)
+    # caches, not part of the deck's value: the cards by name (valid while ``cards`` is the same
+    # list of the same length), and the ids of the cards this deck owns (copied on write)
+    _index: tuple[list[Card], int, dict[str, list[Card]]] | None = field(
+        default=None, init=False, repr=False, compare=False)
+    _owned: set[int] = field(default_factory=set, init=False, repr=False, compare=False)
 
     @property
     def directory(self) -> str:
@@ -116,13 +121,12 @@ class Deck:
 
     def all(self, name: str) -> list[Card]:
         """Every card of that name, in deck order."""
-        index = self.__dict__.get("_index")
+        index = self._index
         if index is None or index[0] is not self.cards or index[1] != len(self.cards):
             by: dict[str, list[Card]] = {}
             for c in self.cards:
                 by.setdefault(c.name, []).append(c)
-            index = (self.cards, len(self.cards), by)
-            self.__dict__["_index"] = index
+            index = self._index = (self.cards, len(self.cards), by)
         return list(index[2].get(name.upper(), ()))
 
     def one(self, name: str) -> Card | None:
@@ -214,14 +218,14 @@ class Deck:
 
     def _own(self, card: Card) -> Card:
         """This deck's own copy of ``card`` (copy on write: decks share the cards they do not change)."""
-        owned: set[int] = self.__dict__.setdefault("_owned", set())
+        owned = self._owned
         if id(card) in owned:
             return card
         mine = copy.copy(card)
         mine.values = dict(card.values)
         self.cards[next(i for i, c in enumerate(self.cards) if c is card)] = mine
         owned.add(id(mine))
-        self.__dict__.pop("_index", None)
+        self._index = None
         return mine
 
     def _addressable(self) -> str:
@@ -313,35 +317,39 @@ def _convert(f: Field, value: Any) -> Any:
     raise ValueError(f"unknown field type {f.type}")  # a declaration bug, not a user error
 
 
-def type_card(raw: RawCard) -> Card:
-    """Type one RawCard against its declaration."""
-    spec = REGISTRY.get(raw.name)
-    if spec is None:
-        raise DeckError(f"unknown card {raw.name!r}{suggest(raw.name, REGISTRY.cards)}",
-                        file=raw.file, line=raw.line)
-    card = Card(spec, {}, raw.file, raw.line, raw.directory)
-    fields = list(raw.fields)
-    flines = list(raw.field_lines)
-    ffiles = raw.field_files or [raw.file] * len(fields)
+class _CardTyper:
+    """Types one RawCard against its declaration, step by step (see :func:`type_card`)."""
 
-    def text_at(pos: int) -> tuple[str | None, int]:
+    def __init__(self, raw: RawCard, spec: CardSpec) -> None:
+        self.raw = raw
+        self.spec = spec
+        self.card = Card(spec, {}, raw.file, raw.line, raw.directory)
+        self.fields = list(raw.fields)
+        self.flines = list(raw.field_lines)
+        self.ffiles = raw.field_files or [raw.file] * len(self.fields)
+
+    def text_at(self, pos: int) -> tuple[str | None, int]:
+        """The stripped text (None when blank) and line of card field ``pos`` (2-based)."""
         i = pos - 2
-        if 0 <= i < len(fields):
-            t = fields[i]
+        if 0 <= i < len(self.fields):
+            t = self.fields[i]
             t = t.strip() if t is not None else None
-            return (t or None), flines[i]
-        return None, raw.line
+            return (t or None), self.flines[i]
+        return None, self.raw.line
 
-    def file_at(pos: int) -> str:
+    def file_at(self, pos: int) -> str:
+        """The file holding card field ``pos`` (a card may continue in an INCLUDE)."""
         i = pos - 2
-        return ffiles[i] if 0 <= i < len(ffiles) else raw.file
+        return self.ffiles[i] if 0 <= i < len(self.ffiles) else self.raw.file
 
-    def put(f: Field, name: str, pos: int) -> None:
+    def put(self, f: Field, name: str, pos: int) -> None:
+        """Type field ``name`` at card field ``pos`` (its default when blank), checked."""
+        card = self.card
         # the field's location is recorded first, so card.error() names its file, line and position
-        text, line = text_at(pos)
+        text, line = self.text_at(pos)
         card.positions[name] = pos
         card.lines[name] = line
-        card.files[name] = file_at(pos)
+        card.files[name] = self.file_at(pos)
         if text is None:
             if f.default is REQUIRED:
                 raise card.error(name, f"required field is blank{_hint(f)}")
@@ -357,55 +365,94 @@ def type_card(raw: RawCard) -> Card:
                 raise card.error(name, f"{why}, got {text!r}")
         card.values[name] = v
 
-    last_fixed = 1
-    for pos, f in spec.field_positions():
-        put(f, f.name, pos)
-        last_fixed = pos
-    if spec.repeat is None:
-        for i in range(last_fixed - 1, len(fields)):
-            if fields[i] is not None and fields[i].strip():
-                raise DeckError(f"unexpected value {fields[i].strip()!r}: {spec.name} has {last_fixed} fields",
-                                file=file_at(i + 2), line=flines[i], card=spec.name, field=f"field {i + 2}")
-    else:
-        rep = spec.repeat
-        start = spec.repeat_start()
+    def unexpected(self, i: int, what: str) -> DeckError:
+        """A DeckError at field index ``i`` (0-based, card field i + 2) holding an unexpected value."""
+        return DeckError(f"unexpected value {self.fields[i].strip()!r}{what}", file=self.file_at(i + 2),
+                         line=self.flines[i], card=self.spec.name, field=f"field {i + 2}")
+
+    def filled(self, i: int) -> bool:
+        return i < len(self.fields) and self.fields[i] is not None and bool(self.fields[i].strip())
+
+    def type_fixed(self) -> int:
+        """Type the fixed fields; returns the card field of the last one."""
+        last_fixed = 1
+        for pos, f in self.spec.field_positions():
+            self.put(f, f.name, pos)
+            last_fixed = pos
+        return last_fixed
+
+    def reject_beyond(self, last_fixed: int) -> None:
+        """No value may follow the fixed fields of a card without a repeated group."""
+        for i in range(last_fixed - 1, len(self.fields)):
+            if self.filled(i):
+                raise self.unexpected(i, f": {self.spec.name} has {last_fixed} fields")
+
+    def repeat_tail(self, last_fixed: int, start: int) -> list[str | None]:
+        """The texts of the repeated group, from card field ``start`` to its end word (if any),
+        trailing blanks dropped; nothing may sit between the fixed fields and ``start``."""
+        spec, rep = self.spec, self.spec.repeat
+        assert rep is not None
         for i in range(last_fixed - 1, start - 2):
-            if i < len(fields) and fields[i] is not None and fields[i].strip():
-                raise DeckError(f"unexpected value {fields[i].strip()!r} before the list that starts at "
-                                f"field {start}", file=file_at(i + 2), line=flines[i], card=spec.name,
-                                field=f"field {i + 2}")
-        tail = fields[start - 2:]
+            if self.filled(i):
+                raise self.unexpected(i, f" before the list that starts at field {start}")
+        tail = self.fields[start - 2:]
         if rep.end is not None:
             endat = next((i for i, t in enumerate(tail) if t is not None and t.strip().upper() == rep.end), None)
             if endat is None:
-                raise DeckError(f"the list must end with {rep.end}", file=ffiles[-1] if ffiles else raw.file,
-                                line=flines[-1] if flines else raw.line, card=spec.name)
+                raise DeckError(f"the list must end with {rep.end}",
+                                file=self.ffiles[-1] if self.ffiles else self.raw.file,
+                                line=self.flines[-1] if self.flines else self.raw.line, card=spec.name)
             for j in range(endat + 1, len(tail)):
                 if tail[j] is not None and tail[j].strip():
-                    raise DeckError(f"unexpected value {tail[j].strip()!r} after {rep.end}",
-                                    file=file_at(start + j),
-                                    line=flines[start - 2 + j], card=spec.name, field=f"field {start + j}")
+                    raise self.unexpected(start - 2 + j, f" after {rep.end}")
             tail = tail[:endat]
         while tail and (tail[-1] is None or not tail[-1].strip()):
             tail.pop()
+        return tail
+
+    def type_groups(self, start: int, tail: list[str | None]) -> None:
+        """Type the repeated groups (``K1 F1 K2 F2 ...``), at least ``min_groups`` of them."""
+        spec, rep = self.spec, self.spec.repeat
+        assert rep is not None
         g = len(rep.fields)
         ngroups = -(-len(tail) // g)
         if ngroups < rep.min_groups:
             names = " ".join(f.name + "1" for f in rep.fields)
-            raise DeckError(f"needs at least {rep.min_groups} group(s) of {names} ...", file=raw.file,
-                            line=raw.line, card=spec.name, field=f"field {start}")
+            raise DeckError(f"needs at least {rep.min_groups} group(s) of {names} ...", file=self.raw.file,
+                            line=self.raw.line, card=spec.name, field=f"field {start}")
         for j in range(ngroups):
             for m, f in enumerate(rep.fields):
-                put(f, f"{f.name}{j + 1}", start + j * g + m)
-        card.ngroups = ngroups
-    if spec.post is not None:
+                self.put(f, f"{f.name}{j + 1}", start + j * g + m)
+        self.card.ngroups = ngroups
+
+    def apply_post(self) -> None:
+        """The declaration's ``post`` hook (layouts no declaration can say), its errors at the card."""
+        if self.spec.post is None:
+            return
         try:
-            card.values = spec.post(card.values, card)
+            self.card.values = self.spec.post(self.card.values, self.card)
         except DeckError:
             raise
         except ValueError as e:
-            raise DeckError(str(e), file=raw.file, line=raw.line, card=spec.name) from None
-    return card
+            raise DeckError(str(e), file=self.raw.file, line=self.raw.line, card=self.spec.name) from None
+
+
+def type_card(raw: RawCard) -> Card:
+    """Type one RawCard against its declaration: the fixed fields, then either nothing more or
+    the repeated group, then the declaration's post hook."""
+    spec = REGISTRY.get(raw.name)
+    if spec is None:
+        raise DeckError(f"unknown card {raw.name!r}{suggest(raw.name, REGISTRY.cards)}",
+                        file=raw.file, line=raw.line)
+    typer = _CardTyper(raw, spec)
+    last_fixed = typer.type_fixed()
+    if spec.repeat is None:
+        typer.reject_beyond(last_fixed)
+    else:
+        start = spec.repeat_start()
+        typer.type_groups(start, typer.repeat_tail(last_fixed, start))
+    typer.apply_post()
+    return typer.card
 
 
 def _hint(f: Field) -> str:
@@ -500,16 +547,3 @@ def loads_deck(text: str, filename: str = "<string>", directory: str = ".",
     """Parse and type deck text (tests, notebooks)."""
     deck = type_cards(parse_text(text, filename=filename, directory=directory), filename)
     return deck.with_overrides(overrides)
-
-
-def parse_set_options(items: Iterable[str]) -> dict[str, str]:
-    """``["AERO.V=120", ...]`` from the command line -> ``{"AERO.V": "120"}``."""
-    out: dict[str, str] = {}
-    for it in items:
-        if "=" not in it:
-            raise DeckError(f"--set {it}: expected ADDRESS=VALUE, e.g. --set AERO.V=120")
-        k, v = it.split("=", 1)
-        if not k.strip() or not v.strip():
-            raise DeckError(f"--set {it}: expected ADDRESS=VALUE, e.g. --set AERO.V=120")
-        out[k.strip()] = v.strip()
-    return out

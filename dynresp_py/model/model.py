@@ -101,7 +101,7 @@ def _aero(deck: Deck, st: Structure) -> Any | None:
 
         parts.append(strip_aero_from_deck(deck, st))
     if deck.all("CAERO1"):
-        from ..aero.dlm import aero_from_deck
+        from ..aero.dlm_aero import aero_from_deck
 
         parts.append(aero_from_deck(deck, st))
     if not parts:

@@ -20,7 +20,7 @@ import sys
 from dataclasses import dataclass
 from typing import Any
 
-from ..errors import DeckError
+from ..errors import DeckError, UsageError
 from .engine import (
     Engine,
     InlineExecutor,
@@ -90,14 +90,14 @@ class _Progress:
 
 
 def parse_shard(text: str) -> tuple[int, int]:
-    """``"I/N"`` (1 <= I <= N) -> (I, N); a bad value is a :class:`DeckError`."""
+    """``"I/N"`` (1 <= I <= N) -> (I, N); a bad value is a :class:`~dynresp_py.errors.UsageError`."""
     try:
         a, b = text.split("/")
         i, n = int(a), int(b)
     except ValueError:
-        raise DeckError(f"expected I/N with whole numbers, e.g. 2/8, got {text!r}", card="--shard") from None
+        raise UsageError(f"expected I/N with whole numbers, e.g. 2/8, got {text!r}", option="--shard") from None
     if n < 1 or not 1 <= i <= n:
-        raise DeckError(f"expected 1 <= I <= N, got {text!r}", card="--shard")
+        raise UsageError(f"expected 1 <= I <= N, got {text!r}", option="--shard")
     return i, n
 
 
@@ -186,8 +186,8 @@ def run_study(study: str | os.PathLike[str] | StudySpec, *, runner: Any = None, 
 
             client = Client(scheduler, timeout="20s", set_as_default=False)
         except OSError as e:
-            raise DeckError(f"cannot reach the Dask scheduler at {scheduler}: {e}",
-                            card="scheduler") from None
+            raise UsageError(f"cannot reach the Dask scheduler at {scheduler}: {e}",
+                             option="scheduler") from None
         capacity = max(1, sum(client.nthreads().values()))
         cl = client
 
@@ -248,7 +248,7 @@ def merge_shards(output: str, shards: list[str], plot: bool = True) -> StudyOutc
     run that no shard holds (a missing or unfinished shard) is a :class:`DeckError`.
     """
     if not shards:
-        raise DeckError("no shard files given", card="--merge")
+        raise UsageError("no shard files given", option="--merge")
     store = RunStore()
     study = source = digests = None
     for path in shards:
@@ -281,7 +281,7 @@ def merge_shards(output: str, shards: list[str], plot: bool = True) -> StudyOutc
     try:
         results = engine.run(points)
     except MissingRuns as e:
-        raise DeckError(f"cannot merge: {e}", card="--merge") from None
+        raise UsageError(f"cannot merge: {e}", option="--merge") from None
     if plot:
         csv_path, png_path = _companions(spec.output)
         write_csv(csv_path, spec, points, results)

@@ -35,6 +35,7 @@ import numpy as np
 import yaml
 
 from ..errors import DeckError
+from ..io.hdf5 import write_result
 
 CONFIG = "check.yaml"
 REF_SUFFIX = ".ref.h5"
@@ -339,7 +340,7 @@ def check_suite(suite: str, update: bool = False,
         try:
             try:
                 res = runner(cfg.path, cfg.overrides)
-                res.save(tmp)
+                write_result(res, tmp)
             except Exception as e:  # noqa: BLE001 - a failing deck is a failed check, the suite goes on
                 report.decks.append(DeckCheck(name, "error", message=f"{type(e).__name__}: {e}",
                                               wall=time.perf_counter() - t0))

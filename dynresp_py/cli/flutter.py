@@ -1,4 +1,4 @@
-"""The ``dynresp flutter`` command (registered in ``dynresp_py/cli.py``)."""
+"""``dynresp flutter``: linear flutter of a deck (p-k, g or K), its table, HDF5 file and figures."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import os
 
 import click
 
-from ..cli_common import check_output_path, guarded, quiet_option, set_option, setup_logging
+from .common import check_output_path, guarded, parse_set_options, quiet_option, set_option, setup_logging
 
 
 @click.command("flutter")
@@ -29,9 +29,8 @@ def flutter_cmd(deck: str, output: str | None, sets: tuple[str, ...], plot: bool
     Prints damping and frequency of every root at each airspeed and the flutter
     (g from negative to positive) and divergence points; writes OUT.h5 (/flutter/...).
     """
-    from ..deck.deck import parse_set_options
     from ..io.flutter_io import write_flutter
-    from .flutter import flutter
+    from ..solvers.flutter import flutter
 
     setup_logging(quiet)
     overrides = parse_set_options(sets)

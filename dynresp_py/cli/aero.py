@@ -7,7 +7,7 @@ import time
 
 import click
 
-from ..cli_common import guarded, quiet_option, set_option
+from .common import guarded, parse_set_options, quiet_option, set_option
 
 _MIRROR = {1: "symmetric", -1: "antisymmetric", 0: "no"}
 
@@ -26,9 +26,9 @@ def aero_cmd(deck: str, output: str | None, no_cache: bool, sets: tuple[str, ...
     The table holds k = omega REFC / (2 V) (every MKAERO1 k, plus 0) and Q such that the
     generalized aerodynamic force is q Q(ik) xi; a deck can read it back with QHHFILE.
     """
-    from ..deck.deck import load_deck, parse_set_options
+    from ..aero.dlm_aero import table_attrs, table_from_deck, write_table
+    from ..deck.deck import load_deck
     from ..model.structure import build_structure
-    from .dlm_aero import table_attrs, table_from_deck, write_table
 
     d = load_deck(deck, overrides=parse_set_options(sets))
     st = build_structure(d)

@@ -1,4 +1,4 @@
-"""``dynresp sweep`` and ``dynresp check``: click commands (registered in ``dynresp_py/cli.py``).
+"""``dynresp sweep`` (a parametric study) and ``dynresp check`` (a regression suite).
 
 Both run without a terminal: messages and the progress bar go to stderr (``--quiet``
 leaves only warnings and errors), tables to stdout. Exit status: 0 success, 1 a
@@ -8,52 +8,15 @@ numerical check, 130 when interrupted (the runs made so far are saved).
 
 from __future__ import annotations
 
-import functools
 import logging
 import signal
 import sys
-from collections.abc import Callable
 from typing import Any
 
 import click
 
-from ..cli_common import guarded
-from ..errors import DeckError, Interrupted
-
-
-def _setup_logging(quiet: bool) -> None:
-    log = logging.getLogger("dynresp")
-    if not any(getattr(h, "_dynresp_study", False) for h in log.handlers):
-        h = logging.StreamHandler(sys.stderr)
-        h.setFormatter(logging.Formatter("%(message)s"))
-        h._dynresp_study = True  # type: ignore[attr-defined]
-        log.addHandler(h)
-        log.propagate = False
-    log.setLevel(logging.WARNING if quiet else logging.INFO)
-
-
-def _quiet_from_context(quiet: bool) -> bool:
-    ctx = click.get_current_context(silent=True)
-    while ctx is not None:
-        if ctx.params.get("quiet"):
-            return True
-        ctx = ctx.parent
-    return quiet
-
-
-def _errors(fn: Callable[..., Any]) -> Callable[..., Any]:
-    """The shared exit statuses (cli_common.guarded); Ctrl-C during a study is an interruption whose runs
-    are saved (exit 130, resume by running the same command again)."""
-
-    @functools.wraps(fn)
-    def inner(*args: Any, **kwargs: Any) -> Any:
-        try:
-            return fn(*args, **kwargs)
-        except KeyboardInterrupt:
-            raise Interrupted("interrupted: the runs made so far are saved; run the same command again to "
-                              "resume") from None
-
-    return guarded(inner)
+from ..errors import UsageError
+from .common import quiet_from_context, quiet_option, saves_on_interrupt, setup_logging
 
 
 def _sigterm_as_interrupt() -> None:
@@ -73,11 +36,11 @@ def _import_runner(name: str) -> Any:
 
     mod, _, attr = name.partition(":")
     if not mod or not attr:
-        raise DeckError(f"expected MODULE:NAME, got {name!r}", card="--runner")
+        raise UsageError(f"expected MODULE:NAME, got {name!r}", option="--runner")
     try:
         obj = getattr(importlib.import_module(mod), attr)
     except (ImportError, AttributeError) as e:
-        raise DeckError(f"cannot import {name}: {e}", card="--runner") from None
+        raise UsageError(f"cannot import {name}: {e}", option="--runner") from None
     return obj() if isinstance(obj, type) else obj
 
 
@@ -98,8 +61,8 @@ def _import_runner(name: str) -> Any:
                    "(see docs/studies.md).")
 @click.option("--retry-failed", is_flag=True, help="Make the failed runs stored in the output file again.")
 @click.option("--no-plot", is_flag=True, help="Do not write the csv and png beside the result file.")
-@click.option("-q", "--quiet", is_flag=True, help="No progress bar; only warnings and errors on stderr.")
-@_errors
+@quiet_option(help="No progress bar; only warnings and errors on stderr.")
+@saves_on_interrupt
 def sweep_cmd(args: tuple[str, ...], output: str | None, jobs: int | None, scheduler: str | None,
               shard: str | None, merge: str | None, runner_name: str | None, retry_failed: bool,
               no_plot: bool, quiet: bool) -> None:
@@ -113,17 +76,17 @@ def sweep_cmd(args: tuple[str, ...], output: str | None, jobs: int | None, sched
     Job arrays: dynresp sweep STUDY.yaml --shard 3/8   (one slice per job)
                 dynresp sweep --merge study.h5 study.shard-*-of-8.h5
     """
-    from . import merge_shards, run_study
+    from ..study import merge_shards, run_study
 
-    quiet = _quiet_from_context(quiet)
-    _setup_logging(quiet)
+    quiet = quiet_from_context(quiet)
+    setup_logging(quiet, keep_warnings=True)
     if merge is not None:
         if shard or scheduler or jobs or output or runner_name or retry_failed:
-            raise DeckError("--merge OUT.h5 takes only shard files (and --no-plot, --quiet)", card="--merge")
+            raise UsageError("--merge OUT.h5 takes only shard files (and --no-plot, --quiet)", option="--merge")
         merge_shards(merge, list(args), plot=not no_plot)
         return
     if len(args) != 1:
-        raise DeckError(f"expected one study file, got {len(args)} argument(s)", card="sweep")
+        raise UsageError(f"expected one study file, got {len(args)} argument(s)", option="sweep")
     _sigterm_as_interrupt()
     runner = _import_runner(runner_name) if runner_name else None
     out = run_study(args[0], runner=runner, jobs=jobs, scheduler=scheduler, shard=shard, output=output,
@@ -137,8 +100,8 @@ def sweep_cmd(args: tuple[str, ...], output: str | None, jobs: int | None, sched
 @click.argument("suite", type=click.Path(file_okay=False))
 @click.option("--update", is_flag=True, help="Write (or rewrite) the reference results instead of comparing.")
 @click.option("--junit", type=click.Path(dir_okay=False), default=None, help="Write a JUnit XML report.")
-@click.option("-q", "--quiet", is_flag=True, help="Only the failures and the summary line.")
-@_errors
+@quiet_option(help="Only the failures and the summary line.")
+@saves_on_interrupt
 def check_cmd(suite: str, update: bool, junit: str | None, quiet: bool) -> None:
     """Regression-check a suite of decks: dynresp check SUITE.
 
@@ -146,10 +109,10 @@ def check_cmd(suite: str, update: bool, junit: str | None, quiet: bool) -> None:
     the signals named in SUITE/check.yaml are compared with its tolerances. Prints a
     table; exit status 1 when any check fails. --update writes the references.
     """
-    from .check import check_suite
+    from ..study.check import check_suite
 
-    quiet = _quiet_from_context(quiet)
-    _setup_logging(quiet)
+    quiet = quiet_from_context(quiet)
+    setup_logging(quiet, keep_warnings=True)
     report = check_suite(suite, update=update)
     click.echo(report.table(quiet=quiet))
     if junit:

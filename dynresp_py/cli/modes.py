@@ -1,6 +1,6 @@
 """``dynresp modes DECK [--baseline FILE] [--normalize] [--fref HZ]``: the paper's Table 1.
 
-Registered in ``dynresp_py/cli.py``. Exit status as every command: 2 for a bad deck, baseline
+Exit status as every command: 2 for a bad deck, baseline
 file or argument, 3 when a numerical check fails (e.g. a generalized mass that is not positive
 definite after the CMASS2 removal), 1 for anything unexpected.
 """
@@ -11,8 +11,8 @@ import os
 
 import click
 
-from ..cli_common import guarded, set_option
 from ..errors import DeckError, NumericalCheckError
+from .common import guarded, parse_set_options, set_option
 
 
 @click.command("modes")
@@ -30,8 +30,7 @@ def modes_cmd(deck: str, baseline: str | None, normalize: bool, fref: float | No
               max_diff: float | None) -> None:
     """Eigenfrequencies of DECK's modal model as given and modified-and-fixed (after CMASS2/CONM2/CELAS2),
     beside a baseline list: the paper's Table 1."""
-    from ..deck.deck import parse_set_options
-    from .modes import modes_table
+    from ..model.modes import modes_table
 
     if not os.path.exists(deck):
         raise DeckError("no such deck file", file=deck)

@@ -1,4 +1,5 @@
-"""What every ``dynresp`` command shares: exit statuses, the --set / --quiet options, logging.
+"""What every ``dynresp`` command shares: exit statuses, the --set / --quiet options, logging,
+the output-path check. Commands use these and nothing of their own for errors or logging.
 
 Exit status: 0 success; 2 bad deck or arguments (one message, no traceback); 3 a
 numerical check failed; 130 interrupted (what was done is saved); 1 anything unexpected.
@@ -15,15 +16,37 @@ from typing import Any
 
 import click
 
-from .errors import DeckError, DynrespError, Interrupted, NumericalCheckError
+from ..errors import DeckError, DynrespError, Interrupted, NumericalCheckError, UsageError
+from ..overrides import parse_set_options
+
+__all__ = ["check_output_path", "guarded", "parse_set_options", "quiet_from_context", "quiet_option",
+           "saves_on_interrupt", "set_option", "setup_logging"]
 
 log = logging.getLogger("dynresp")
 
 
-def setup_logging(quiet: bool) -> None:
-    """Log to stderr; ``--quiet`` keeps only errors."""
-    logging.basicConfig(level=logging.ERROR if quiet else logging.INFO, stream=sys.stderr,
-                        format="%(message)s", force=True)
+def setup_logging(quiet: bool, keep_warnings: bool = False) -> None:
+    """The ``dynresp`` loggers print their messages to stderr (the current one); ``--quiet`` keeps only
+    errors (and warnings with ``keep_warnings``). Other libraries' loggers are left as they are."""
+    for h in [h for h in log.handlers if getattr(h, "_dynresp_cli", False)]:
+        log.removeHandler(h)
+    h = logging.StreamHandler(sys.stderr)
+    h.setFormatter(logging.Formatter("%(message)s"))
+    h._dynresp_cli = True  # type: ignore[attr-defined]
+    log.addHandler(h)
+    log.propagate = False
+    quiet_level = logging.WARNING if keep_warnings else logging.ERROR
+    log.setLevel(quiet_level if quiet else logging.INFO)
+
+
+def quiet_from_context(quiet: bool) -> bool:
+    """True when this command's or a parent command's ``--quiet`` is set."""
+    ctx = click.get_current_context(silent=True)
+    while ctx is not None:
+        if ctx.params.get("quiet"):
+            return True
+        ctx = ctx.parent
+    return quiet
 
 
 def guarded(fn: Callable[..., Any]) -> Callable[..., Any]:
@@ -33,7 +56,7 @@ def guarded(fn: Callable[..., Any]) -> Callable[..., Any]:
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
             return fn(*args, **kwargs)
-        except DeckError as e:
+        except (DeckError, UsageError) as e:
             click.echo(f"error: {e}", err=True)
             sys.exit(2)
         except NumericalCheckError as e:
@@ -69,9 +92,25 @@ def set_option(fn: Callable[..., Any]) -> Callable[..., Any]:
                         help="override a deck field, e.g. --set AERO.V=120 --set DFORCE.1.SCALE=2.5")(fn)
 
 
-def quiet_option(fn: Callable[..., Any]) -> Callable[..., Any]:
-    """The shared ``--quiet/-q`` flag (print only errors)."""
-    return click.option("--quiet", "-q", is_flag=True, help="print only errors")(fn)
+def saves_on_interrupt(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """:func:`guarded`, with Ctrl-C an interruption whose work is saved (exit 130, resume by running
+    the same command again): for commands that store their runs as they go (a study)."""
+
+    @functools.wraps(fn)
+    def inner(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return fn(*args, **kwargs)
+        except KeyboardInterrupt:
+            raise Interrupted("interrupted: the runs made so far are saved; run the same command again to "
+                              "resume") from None
+
+    return guarded(inner)
+
+
+def quiet_option(fn: Callable[..., Any] | None = None, *, help: str = "print only errors") -> Any:
+    """The shared ``--quiet/-q`` flag: ``@quiet_option`` or ``@quiet_option(help=...)``."""
+    deco = click.option("--quiet", "-q", is_flag=True, help=help)
+    return deco(fn) if fn is not None else deco
 
 
 def check_output_path(out: str, *inputs: str) -> None:
