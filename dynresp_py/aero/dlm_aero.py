@@ -154,6 +154,104 @@ def _symmetry(deck: Any, refc: float) -> int:
     return int(a["SYMXZ"])
 
 
+@dataclass
+class _Splined:
+    """The box-by-mode spline matrices being filled (boxes, n modes) and who splined each box."""
+
+    h_load: np.ndarray     # box loads -> modal forces (transposed), (nb, n)
+    h_ctrl: np.ndarray     # box control-point displacements per mode, (nb, n)
+    h_slope: np.ndarray    # box streamwise slopes per mode, (nb, n)
+    by_load: dict[int, int] = field(default_factory=dict)   # box id -> SPLINE1 EID (FORCE)
+    by_disp: dict[int, int] = field(default_factory=dict)   # box id -> SPLINE1 EID (DISP)
+
+
+def _spline1_boxes(sp: Any, caero: dict[int, Any], index: dict[int, int]) -> tuple[int, int, np.ndarray, Any]:
+    """The boxes BOX1..BOX2 of a SPLINE1 (default: all of its CAERO1), checked, with their rows."""
+    if sp["CAERO"] not in caero:
+        raise sp.error("CAERO", f"CAERO1 {sp['CAERO']} does not exist")
+    _, s = caero[sp["CAERO"]]
+    first, last = s.eid, s.eid + s.nboxes - 1
+    b1 = sp["BOX1"] or first
+    b2 = sp["BOX2"] or last
+    for f, v in (("BOX1", b1), ("BOX2", b2)):
+        if not first <= v <= last:
+            raise sp.error(f, f"box {v} is not a box of CAERO1 {s.eid} (its boxes are {first}..{last})")
+    if b2 < b1:
+        raise sp.error("BOX2", f"BOX2 {b2} is below BOX1 {b1}")
+    return b1, b2, np.array([index[b] for b in range(b1, b2 + 1)]), s
+
+
+def _spline1_grids(deck: Any, sp: Any, grids: dict[int, Any], structure: Any, normal: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """The SET1 grids of a SPLINE1: positions (ng, 3) and their displacement normal to the surface
+    in every mode (ng, n), from the PHI rows of the components along the normal."""
+    set1 = deck.find("SET1", sp["SETG"])
+    if set1 is None:
+        raise sp.error("SETG", f"SET1 {sp['SETG']} does not exist")
+    try:
+        gids = set1_ids(set1.values)
+    except ValueError as e:
+        raise set1.error(None, str(e)) from None
+    comps = [c for c in (1, 2, 3) if abs(normal[c - 1]) > 1e-12]
+    xyz = np.empty((len(gids), 3))
+    w = np.zeros((len(gids), structure.n))
+    for i, g in enumerate(gids):
+        gc = grids.get(g)
+        if gc is None:
+            raise set1.error(None, f"grid {g} has no GRID card (SET1 {set1['SID']}, used by SPLINE1 "
+                                   f"{sp['EID']})")
+        xyz[i] = (gc["X1"], gc["X2"], gc["X3"])
+        found = False
+        for c in comps:
+            row = structure.phi.get((g, c))
+            if row is not None:
+                w[i] += normal[c - 1] * np.asarray(row, dtype=float)
+                found = True
+        if not found:
+            need = " or ".join(f"({g},{c})" for c in comps)
+            raise set1.error(None, f"grid {g} has no PHI row {need}: the spline of SPLINE1 {sp['EID']} "
+                                   "needs its displacement normal to the surface")
+    return xyz, w
+
+
+def _apply_spline1(deck: Any, sp: Any, structure: Any, geom: dict[str, np.ndarray], caero: dict[int, Any],
+                   index: dict[int, int], grids: dict[int, Any], out: _Splined) -> None:
+    """One SPLINE1 (infinite-plate spline, Nastran's): its boxes' rows of the spline matrices."""
+    b1, b2, sel, s = _spline1_boxes(sp, caero, index)
+    normal = geom["N"][sel[0]]
+    xyz, w = _spline1_grids(deck, sp, grids, structure, normal)
+    try:
+        s_load, s_ctrl, s_slope = spline_matrices(
+            xyz, np.asarray(s.p1, dtype=float), normal, geom["load"][sel], geom["offset_j"][sel], sp["DZ"])
+    except ValueError as e:
+        raise sp.error("SETG", str(e)) from None
+    usage = sp["USAGE"]
+    for b in range(b1, b2 + 1):
+        for use, table in (("FORCE", out.by_load), ("DISP", out.by_disp)):
+            if usage in (use, "BOTH"):
+                if b in table:
+                    raise sp.error("BOX1", f"box {b} is already splined ({use}) by SPLINE1 {table[b]}")
+                table[b] = sp["EID"]
+    if usage in ("FORCE", "BOTH"):
+        out.h_load[sel] = s_load @ w
+    if usage in ("DISP", "BOTH"):
+        out.h_ctrl[sel] = s_ctrl @ w
+        out.h_slope[sel] = s_slope @ w
+
+
+# The spline cards, each applied by its function (a new spline kind is one more entry).
+_SPLINES = {"SPLINE1": _apply_spline1}
+
+
+def _check_mirror(deck: Any, surfaces: list[tuple[Any, Any]]) -> None:
+    """With a mirror about y = 0 (AEROS SYMXZ) every CAERO1 must lie at y >= 0."""
+    for c, s in surfaces:
+        if min(s.p1[1], s.p4[1]) < -1e-9 * max(1.0, abs(s.p1[1]), abs(s.p4[1])):
+            raise deck.one("AEROS").error(
+                "SYMXZ", f"with a mirror about y = 0 every CAERO1 must lie at y >= 0 (CAERO1 {c['EID']} "
+                         f"reaches y = {min(s.p1[1], s.p4[1]):g})")
+
+
 def problem_from_deck(deck: Any, structure: Any) -> tuple[DlmProblem, list[str]]:
     """The doublet-lattice inputs of a deck (boxes, splined mode shapes, Mach, k) and warnings."""
     ac = deck.one("AERO")
@@ -169,76 +267,16 @@ def problem_from_deck(deck: Any, structure: Any) -> tuple[DlmProblem, list[str]]
     nb, n = boxes.n, structure.n
     index = {int(b): i for i, b in enumerate(boxes.ids)}
     caero = {c["EID"]: (c, s) for c, s in surfaces}
-    h_load = np.zeros((nb, n))
-    h_ctrl = np.zeros((nb, n))
-    h_slope = np.zeros((nb, n))
-    by_load: dict[int, int] = {}
-    by_disp: dict[int, int] = {}
     grids = {c["ID"]: c for c in deck.all("GRID")}
-    warns: list[str] = []
-    splines = deck.all("SPLINE1")
-    if not splines:
+    splined = _Splined(np.zeros((nb, n)), np.zeros((nb, n)), np.zeros((nb, n)))
+    if not any(deck.all(name) for name in _SPLINES):
         raise DeckError("CAERO1 panels need SPLINE1 cards to connect the boxes to the structural grids",
                         file=deck.path)
-    for sp in splines:
-        if sp["CAERO"] not in caero:
-            raise sp.error("CAERO", f"CAERO1 {sp['CAERO']} does not exist")
-        cc, s = caero[sp["CAERO"]]
-        first, last = s.eid, s.eid + s.nboxes - 1
-        b1 = sp["BOX1"] or first
-        b2 = sp["BOX2"] or last
-        for f, v in (("BOX1", b1), ("BOX2", b2)):
-            if not first <= v <= last:
-                raise sp.error(f, f"box {v} is not a box of CAERO1 {s.eid} (its boxes are {first}..{last})")
-        if b2 < b1:
-            raise sp.error("BOX2", f"BOX2 {b2} is below BOX1 {b1}")
-        sel = np.array([index[b] for b in range(b1, b2 + 1)])
-        set1 = deck.find("SET1", sp["SETG"])
-        if set1 is None:
-            raise sp.error("SETG", f"SET1 {sp['SETG']} does not exist")
-        try:
-            gids = set1_ids(set1.values)
-        except ValueError as e:
-            raise set1.error(None, str(e)) from None
-        normal = geom["N"][sel[0]]
-        comps = [c for c in (1, 2, 3) if abs(normal[c - 1]) > 1e-12]
-        xyz = np.empty((len(gids), 3))
-        w = np.zeros((len(gids), n))
-        for i, g in enumerate(gids):
-            gc = grids.get(g)
-            if gc is None:
-                raise set1.error(None, f"grid {g} has no GRID card (SET1 {set1['SID']}, used by SPLINE1 "
-                                       f"{sp['EID']})")
-            xyz[i] = (gc["X1"], gc["X2"], gc["X3"])
-            found = False
-            for c in comps:
-                row = structure.phi.get((g, c))
-                if row is not None:
-                    w[i] += normal[c - 1] * np.asarray(row, dtype=float)
-                    found = True
-            if not found:
-                need = " or ".join(f"({g},{c})" for c in comps)
-                raise set1.error(None, f"grid {g} has no PHI row {need}: the spline of SPLINE1 {sp['EID']} "
-                                       "needs its displacement normal to the surface")
-        try:
-            s_load, s_ctrl, s_slope = spline_matrices(
-                xyz, np.asarray(s.p1, dtype=float), normal, geom["load"][sel], geom["offset_j"][sel],
-                sp["DZ"])
-        except ValueError as e:
-            raise sp.error("SETG", str(e)) from None
-        usage = sp["USAGE"]
-        for b in range(b1, b2 + 1):
-            for use, table in (("FORCE", by_load), ("DISP", by_disp)):
-                if usage in (use, "BOTH"):
-                    if b in table:
-                        raise sp.error("BOX1", f"box {b} is already splined ({use}) by SPLINE1 {table[b]}")
-                    table[b] = sp["EID"]
-        if usage in ("FORCE", "BOTH"):
-            h_load[sel] = s_load @ w
-        if usage in ("DISP", "BOTH"):
-            h_ctrl[sel] = s_ctrl @ w
-            h_slope[sel] = s_slope @ w
-    for use, table in (("loads", by_load), ("downwash", by_disp)):
+    for name, apply in _SPLINES.items():
+        for sp in deck.all(name):
+            apply(deck, sp, structure, geom, caero, index, grids, splined)
+    warns: list[str] = []
+    for use, table in (("loads", splined.by_load), ("downwash", splined.by_disp)):
         missing = nb - len(table)
         if missing:
             warns.append(f"{missing} of {nb} doublet-lattice boxes have no spline for their {use} (they do "
@@ -248,16 +286,12 @@ def problem_from_deck(deck: Any, structure: Any) -> tuple[DlmProblem, list[str]]
     k = _k_list(deck)
     sym = _symmetry(deck, refc)
     if sym:
-        for c, s in surfaces:
-            if min(s.p1[1], s.p4[1]) < -1e-9 * max(1.0, abs(s.p1[1]), abs(s.p4[1])):
-                raise deck.one("AEROS").error(
-                    "SYMXZ", f"with a mirror about y = 0 every CAERO1 must lie at y >= 0 (CAERO1 {c['EID']} "
-                             f"reaches y = {min(s.p1[1], s.p4[1]):g})")
+        _check_mirror(deck, surfaces)
     kmax = recommended_k_max(boxes, refc)
     if k[-1] > kmax:
         warns.append(f"the highest MKAERO1 k = {k[-1]:g} exceeds {kmax:.3g}, where the longest box chord "
                      "reaches 0.08 V/f (the usual doublet-lattice guideline): use more chordwise boxes")
-    return DlmProblem(boxes, h_load, h_ctrl, h_slope, mach, refc, k, sym), warns
+    return DlmProblem(boxes, splined.h_load, splined.h_ctrl, splined.h_slope, mach, refc, k, sym), warns
 
 
 # --- table files ---------------------------------------------------------------------------
