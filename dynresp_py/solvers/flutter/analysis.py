@@ -79,6 +79,34 @@ def flutter_analysis(structure_or_matrices: Any, aero: Any, refc: float, density
     the reduced frequency of each root (relative; default 1e-6).
     Units are the caller's (consistent); frequencies are reported in Hz.
     """
+    method, (M, K, C), V, nr, eps = _checked_inputs(structure_or_matrices, aero, refc, density, velocities,
+                                                    method, nvalue, eps)
+    prob = EigenProblem(M, K, C, aero, refc, density, method)
+    solver = RootTracker(prob, eps, max_iter)
+    L = prob.L
+    states = _sweep(solver, V, L)
+    P = np.array([s.p for s in states])
+    Kf = np.array([s.k for s in states])
+    conv = np.array([s.conv for s in states])
+    vecs = np.array([s.vec for s in states])
+    damping = np.array([damping_of(P[i], V[i], L) for i in range(len(V))])
+    freq = np.maximum(P.imag, 0.0) / (2 * np.pi)
+    crossings = _crossings(solver, V, P, damping, states, nr)
+    divergences = _divergences(K, aero, density, V, vecs, nr)
+    warnings = _warnings(prob, V, conv, nr, max_iter)
+    return FlutterResult(
+        method=method, velocity=V, damping=damping[:, :nr], frequency=freq[:, :nr], kfreq=Kf[:, :nr],
+        eigenvalue=P[:, :nr], converged=conv[:, :nr],
+        crossings=np.array(crossings, dtype=float).reshape(-1, 3),
+        divergences=np.array(divergences, dtype=float).reshape(-1, 2),
+        vectors=vecs[:, :, :nr], density=float(density), refc=float(refc), warnings=warnings)
+
+
+def _checked_inputs(structure_or_matrices: Any, aero: Any, refc: float, density: float,
+                    velocities: Sequence[float] | np.ndarray, method: str, nvalue: int | None,
+                    eps: float | None) -> tuple[str, tuple[np.ndarray, np.ndarray, np.ndarray], np.ndarray,
+                                                int, float]:
+    """The checked inputs: method, (GM, GK, GC), sorted unique airspeeds, roots reported, tolerance."""
     method = str(method).upper()
     if method not in METHODS:
         raise ValueError(f"method must be PK, G or K, got {method!r}")
@@ -99,13 +127,12 @@ def flutter_analysis(structure_or_matrices: Any, aero: Any, refc: float, density
     eps = 1e-6 if eps is None else float(eps)
     if not eps > 0:
         raise ValueError("EPS must be > 0")
-    prob = EigenProblem(M, K, C, aero, refc, density, method)
-    solver = RootTracker(prob, eps, max_iter)
-    L = prob.L
-    warnings: list[str] = []
-    if method == "K" and np.any(C != 0):
-        warnings.append("the K method ignores the viscous damping GC (use PK or G to include it)")
+    return method, (M, K, C), V, nr, eps
 
+
+def _sweep(solver: RootTracker, V: np.ndarray, L: float) -> list[TrackState]:
+    """Every root at every airspeed, each airspeed continued from the previous ones (the reduced
+    frequencies predicted by linear extrapolation in V from the third airspeed on)."""
     state = solver.initial_state(V[0])
     # first-velocity k guesses from the in-vacuo frequencies
     state.k = np.maximum(state.p.imag, 0.0) * L / V[0]
@@ -119,42 +146,55 @@ def flutter_analysis(structure_or_matrices: Any, aero: Any, refc: float, density
         new = solver.solve(float(v), state)
         states.append(new)
         state = new
+    return states
 
-    nv = len(V)
-    P = np.array([s.p for s in states])
-    Kf = np.array([s.k for s in states])
-    conv = np.array([s.conv for s in states])
-    vecs = np.array([s.vec for s in states])
-    damping = np.array([damping_of(P[i], V[i], L) for i in range(nv)])
-    freq = np.maximum(P.imag, 0.0) / (2 * np.pi)
 
+def _crossings(solver: RootTracker, V: np.ndarray, P: np.ndarray, damping: np.ndarray,
+               states: list[TrackState], nr: int) -> list[Crossing]:
+    """The crossings of g from negative to positive of the oscillatory roots, refined, by velocity."""
+    L = solver.prob.L
     crossings: list[Crossing] = []
-    divergences: list[Divergence] = []
     for r in range(nr):
-        for i in range(nv - 1):
+        for i in range(len(V) - 1):
             ra, rb = P[i, r].real, P[i + 1, r].real
             if not (ra < 0 <= rb):
                 continue
-            if method == "K":
+            if solver.prob.method == "K":
                 # K method: g is the required structural damping; interpolate on g itself
                 vc, st = refine_crossing(solver, V[i], V[i + 1], damping[i, r], damping[i + 1, r], states[i], r,
-                                 1e-9, lambda st, v, r=r: float(damping_of(st.p[[r]], v, L)[0]))
+                                         1e-9, lambda st, v, r=r: float(damping_of(st.p[[r]], v, L)[0]))
             else:
                 vc, st = refine_crossing(solver, V[i], V[i + 1], ra, rb, states[i], r, 1e-8,
-                                 lambda st, v, r=r: float(st.p[r].real))
+                                         lambda st, v, r=r: float(st.p[r].real))
             pc = st.p[r]
             if pc.imag > 0 and pc.imag * L / vc > 1e-6:
                 crossings.append(Crossing(vc, pc.imag / (2 * np.pi), r + 1))
-            # a zero-frequency root through zero is the static divergence, found below
+            # a zero-frequency root through zero is the static divergence (see _divergences)
+    crossings.sort()
+    return crossings
+
+
+def _divergences(K: np.ndarray, aero: Any, density: float, V: np.ndarray, vecs: np.ndarray,
+                 nr: int) -> list[Divergence]:
+    """The static divergences within the airspeeds, each given to the root whose mode is closest (MAC)."""
+    divergences: list[Divergence] = []
     for vd, xd in static_divergence(K, aero, density):
         if not V[0] <= vd <= V[-1]:
             continue
         i = int(np.argmin(np.abs(V - vd)))
         mac = np.abs(xd.conj() @ vecs[i, :, :nr]) ** 2
         divergences.append(Divergence(vd, int(np.argmax(mac)) + 1))
-    crossings.sort()
     divergences.sort()
-    for i in range(nv):
+    return divergences
+
+
+def _warnings(prob: EigenProblem, V: np.ndarray, conv: np.ndarray, nr: int, max_iter: int) -> list[str]:
+    """What the user should know: K ignoring GC, roots not converged, the Q table exceeded, aero warnings."""
+    method, aero = prob.method, prob.aero
+    warnings: list[str] = []
+    if method == "K" and np.any(prob.C != 0):
+        warnings.append("the K method ignores the viscous damping GC (use PK or G to include it)")
+    for i in range(len(V)):
         bad = [r + 1 for r in range(nr) if not conv[i, r]]
         if bad:
             why = " (the K-method branch may have no point at this velocity)" if method == "K" else ""
@@ -167,9 +207,4 @@ def flutter_analysis(structure_or_matrices: Any, aero: Any, refc: float, density
     for w in aero_warnings(aero):
         if w not in warnings:
             warnings.append(w)
-    return FlutterResult(
-        method=method, velocity=V, damping=damping[:, :nr], frequency=freq[:, :nr], kfreq=Kf[:, :nr],
-        eigenvalue=P[:, :nr], converged=conv[:, :nr],
-        crossings=np.array(crossings, dtype=float).reshape(-1, 3),
-        divergences=np.array(divergences, dtype=float).reshape(-1, 2),
-        vectors=vecs[:, :, :nr], density=float(density), refc=float(refc), warnings=warnings)
+    return warnings
