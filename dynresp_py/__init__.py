@@ -6,7 +6,7 @@ Python API (``shared/spec/results.md``)::
     deck = dr.load_deck("fin.dat", overrides={"AERO.V": 120.0})
     res = dr.run(deck)            # or dr.run("fin.dat", overrides=...)
     res.time, res.signals["TH"], res.xi, res.status, res.diagnostics
-    dr.save(res, "fin.h5")        # the HDF5 file of results.md
+    res.save("fin.h5")
     fl = dr.flutter("fin.dat")    # fl.velocity, fl.damping, fl.frequency, fl.crossings
 
 Errors are :class:`DeckError` (file, line, card, field) and :class:`NumericalCheckError`.
@@ -63,13 +63,5 @@ def flutter(deck: str | os.PathLike[str] | Deck, overrides: dict[str, Any] | Non
     return _flutter(load_deck(deck, overrides), **kwargs)
 
 
-def save(result: Result, path: str | os.PathLike[str]) -> None:
-    """Write a run result to the HDF5 file of results.md (atomically: a temporary file renamed
-    into place)."""
-    from .io.hdf5 import write_result
-
-    write_result(result, path)
-
-
 __all__ = ["DeckError", "DynrespError", "NumericalCheckError", "__version__", "build_model", "flutter",
-           "load_deck", "run", "save"]
+           "load_deck", "run"]

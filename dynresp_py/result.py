@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -67,3 +68,9 @@ class Result:
         for w in self.warnings:
             lines.append(f"warning: {w}")
         return "\n".join(lines)
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write the HDF5 file of results.md (atomically: a temporary file renamed into place)."""
+        from .io.hdf5 import write_result
+
+        write_result(self, path)

@@ -15,8 +15,10 @@ any lower layer, never a higher one nor another package of its own layer):
 8. ``study``: parametric studies and regression suites (on the Python API);
 9. ``cli``: the ``dynresp`` commands; 10. ``__main__`` (``python -m dynresp_py``).
 
-The one exception: ``from .. import __version__`` (the root package defines it before importing
-anything else). Imports inside functions count (they are the same dependency, made later). The
+Two exceptions: ``from .. import __version__`` (the root package defines it before importing
+anything else), and ``Result.save`` calling ``io.hdf5.write_result`` (a method the results
+contract names, ``res.save("fin.h5")``; the import is made inside the method, and nothing else
+in the result layer reaches io). Imports inside functions count (they are the same dependency, made later). The
 flutter core (``solvers/flutter`` except ``deck_entry``) imports neither ``deck`` nor ``model``.
 """
 
@@ -80,6 +82,7 @@ def top(mod: str) -> str:
     return parts[1] if len(parts) > 1 else ""
 
 
+ALLOWED = {("dynresp_py.result", "dynresp_py.io.hdf5")}   # Result.save (see the module docstring)
 MODULES = {module_name(p): p for p in sorted(PKG.rglob("*.py"))}
 EDGES = {m: imports_of(p) for m, p in MODULES.items()}
 
@@ -96,6 +99,8 @@ def test_no_module_imports_a_higher_layer_or_a_sibling_part() -> None:
         for target, line in edges:
             b = top(target)
             if a == b:
+                continue
+            if (mod, target) in ALLOWED:
                 continue
             if LAYERS[b] >= LAYERS[a]:
                 bad.append(f"{MODULES[mod].relative_to(PKG.parent)}:{line}: {mod} (layer {LAYERS[a]}) imports "

@@ -79,7 +79,7 @@ def test_api_matches_the_command_line(demo_run: tuple[Path, subprocess.Completed
     res = dr.run(str(DEMO))
     with h5py.File(out) as f:
         np.testing.assert_array_equal(res.signals["TH"], f["signals/TH"][()])
-    dr.save(res, tmp_path / "api.h5")
+    res.save(tmp_path / "api.h5")
     with h5py.File(tmp_path / "api.h5") as f:
         np.testing.assert_array_equal(res.xi, f["modal/xi"][()])
 
