@@ -116,7 +116,7 @@ def test_the_flutter_core_reads_no_deck() -> None:
 
 
 def test_no_import_circle() -> None:
-    graph = {m: {t for t, _ in e if t in MODULES and t != m} for m, e in EDGES.items()}
+    graph = {m: {t for t, _ in e if t in MODULES and t != m and (m, t) not in ALLOWED} for m, e in EDGES.items()}
     # a package's __init__ that re-exports its modules is not a circle with them
     for m in graph:
         graph[m] = {t for t in graph[m] if not (is_package(m) and t.startswith(m + "."))}

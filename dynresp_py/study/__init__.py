@@ -281,7 +281,7 @@ def merge_shards(output: str, shards: list[str], plot: bool = True) -> StudyOutc
     try:
         results = engine.run(points)
     except MissingRuns as e:
-        raise UsageError(f"cannot merge: {e}", option="--merge") from None
+        raise DeckError(f"cannot merge: {e}", card="--merge") from None
     if plot:
         csv_path, png_path = _companions(spec.output)
         write_csv(csv_path, spec, points, results)
