@@ -332,9 +332,13 @@ def test_deck_chain_matches_rigid_modes_written_out() -> None:
     w_pitch = 1.0 + 1j * kp * (g["offset_j"][:, 0] - 0.25)
     lift = np.sum(g["A"] * box_pressures(g, 0.0, kp, w_pitch))
     assert aero.q_matrix(np.array([0.3]))[0, 0, 1] == pytest.approx(lift, rel=1e-8)
-    # interpolated linearly between table points
+    # interpolated by the not-a-knot cubic spline in k: through 3 points it is their parabola
     mid = aero.q_matrix(np.array([0.2]))[0]
-    np.testing.assert_allclose(mid, 0.5 * (aero.qhh[1] + aero.qhh[2]), rtol=1e-12)
+    k0, k1, k2 = aero.k
+    x = 0.2
+    lag = [(x - k1) * (x - k2) / ((k0 - k1) * (k0 - k2)), (x - k0) * (x - k2) / ((k1 - k0) * (k1 - k2)),
+           (x - k0) * (x - k1) / ((k2 - k0) * (k2 - k1))]
+    np.testing.assert_allclose(mid, sum(w * q for w, q in zip(lag, aero.qhh, strict=True)), rtol=1e-12)
 
 
 def test_symmetric_half_model_equals_full_wing() -> None:

@@ -48,6 +48,24 @@ def as_k_array(k: np.ndarray | float) -> np.ndarray:
     return arr
 
 
+def q_terms(aero: object, k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``Q(ik)`` of any aerodynamic model as a short sum of fixed matrices.
+
+    Returns ``c`` (nk, J) complex, ``idx`` (nk, J) int and ``B`` (nb, n, n) complex with
+    ``Q(ik_f) = sum_j c[f, j] B[idx[f, j]]``: strips give J = 4 per section (Theodorsen's
+    four coefficients times fixed modal matrices), tables J = 4 (the cubic's powers times its
+    coefficient matrices); a solver assembles ``A(i omega)`` from them one frequency at a time
+    without an (nk, n, n) stack. A model without a ``q_terms`` method gives its ``q_matrix``
+    stack (J = 1, ``idx[f] = f``).
+    """
+    kk = as_k_array(k)
+    f = getattr(aero, "q_terms", None)
+    if callable(f):
+        return f(kk)
+    B = np.ascontiguousarray(aero.q_matrix(kk), dtype=complex)  # type: ignore[attr-defined]
+    return np.ones((kk.size, 1), dtype=complex), np.arange(kk.size, dtype=np.int64)[:, None], B
+
+
 def aero_warnings(aero: object) -> list[str]:
     """The warnings of an aerodynamic model, whether ``warnings`` is a list or a method."""
     w = getattr(aero, "warnings", None)
@@ -93,6 +111,17 @@ class AeroSum:
             ck = getattr(p, "cache_key", None)
             keys.append(ck() if callable(ck) else f"id:{id(p)}")
         return "sum:" + "|".join(keys)
+
+    def q_terms(self, k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The parts' terms side by side (see :func:`q_terms`)."""
+        cs, ids, Bs, off = [], [], [], 0
+        for p in self.parts:
+            c, idx, B = q_terms(p, k)
+            cs.append(c)
+            ids.append(idx + off)
+            Bs.append(B)
+            off += B.shape[0]
+        return np.concatenate(cs, axis=1), np.concatenate(ids, axis=1), np.concatenate(Bs, axis=0)
 
     def q_matrix(self, k: np.ndarray) -> np.ndarray:
         """Sum of the parts' ``Q(ik)``, complex, shape (nk, n, n)."""

@@ -1,10 +1,17 @@
 """Tabulated generalized aerodynamic forces Q(ik) and their interpolation.
 
 The generalized aerodynamic force is ``q Q(ik) xi`` with q = RHO V^2 / 2 and
-k = omega REFC / (2 V). Between tabulated k, Q is interpolated linearly in k (real and
-imaginary parts); above the highest k the last value is held (the caller, which knows
-the highest k its analysis needs, warns: a table object holds no per-run state, so one
-table can serve many runs).
+k = omega REFC / (2 V). Between tabulated k, Q is interpolated by the not-a-knot cubic
+spline in k through the table (real and imaginary parts; ``interp="linear"`` gives the
+piecewise-linear interpolation instead). Above the highest k the last value is held (the
+caller, which knows the highest k its analysis needs, warns: a table object holds no per-run
+state, so one table can serve many runs).
+
+Why a spline: the IOM's response converges as DT^2 only while the interpolation error of Q
+stays below its discretization error. Linear interpolation errs by ~ h^2/8 |Q''| for a table
+step h in k; a cubic spline by ~ h^4 |Q''''| / 384, so a table that is smooth on its own grid
+(e.g. a k step of 0.01-0.05 for a doublet-lattice or Theodorsen Q) is interpolated far below the
+IOM's error (see docs/aero-tables.md).
 """
 
 from __future__ import annotations
@@ -13,16 +20,25 @@ import hashlib
 
 import numpy as np
 
+INTERPOLATIONS = ("cubic", "linear")
+
 
 class TabulatedAero:
-    """Q(ik) from a table: ``k`` (nk,) strictly increasing from 0, ``qhh`` (nk, n, n) complex."""
+    """Q(ik) from a table: ``k`` (nk,) strictly increasing from 0, ``qhh`` (nk, n, n) complex.
 
-    def __init__(self, k: np.ndarray, qhh: np.ndarray, source: str = "") -> None:
+    ``interp`` is ``"cubic"`` (not-a-knot cubic spline in k, the default) or ``"linear"``.
+    """
+
+    def __init__(self, k: np.ndarray, qhh: np.ndarray, source: str = "", interp: str = "cubic") -> None:
+        if interp not in INTERPOLATIONS:
+            raise ValueError(f"interp must be one of {INTERPOLATIONS}, got {interp!r}")
         self.k = np.asarray(k, dtype=float)
         self.qhh = np.asarray(qhh, dtype=complex)
         self.source = source
+        self.interp = interp
         self._flat = self.qhh.reshape(len(self.k), -1)
-        self._key = hashlib.sha1(self.k.tobytes() + self.qhh.tobytes()).hexdigest()
+        self._key = hashlib.sha1(self.k.tobytes() + self.qhh.tobytes() + interp.encode()).hexdigest()
+        self._coef: np.ndarray | None = None
 
     @property
     def k_max(self) -> float:
@@ -35,21 +51,48 @@ class TabulatedAero:
         return self.qhh.shape[1]
 
     def cache_key(self) -> str:
-        """A hash of the table (for reusing linear-block solutions)."""
+        """A hash of the table and its interpolation (for reusing linear-block solutions)."""
         return self._key
+
+    def _coefficients(self) -> np.ndarray:
+        """The piecewise-cubic coefficients (4 (nk-1), n, n): entry 4 j + p multiplies (k - k_j)^p
+        on [k_j, k_j+1] (computed once)."""
+        if self._coef is None:
+            nk, n = len(self.k), self.n
+            if nk == 1:
+                c = np.zeros((4, 1, n * n), dtype=complex)
+                c[0, 0] = self._flat[0]
+            elif self.interp == "linear" or nk == 2:
+                c = np.zeros((4, nk - 1, n * n), dtype=complex)
+                c[0] = self._flat[:-1]
+                c[1] = np.diff(self._flat, axis=0) / np.diff(self.k)[:, None]
+            else:
+                from scipy.interpolate import CubicSpline
+
+                cs = CubicSpline(self.k, self._flat, axis=0, bc_type="not-a-knot")
+                c = cs.c[::-1]  # scipy: highest power first
+            self._coef = np.ascontiguousarray(c.transpose(1, 0, 2)).reshape(-1, n, n)
+        return self._coef
+
+    def _locate(self, k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The interval index j and the offset k - k_j (k clipped to the table: last value held)."""
+        k = np.atleast_1d(np.asarray(k, dtype=float))
+        if len(self.k) == 1:
+            return np.zeros(k.size, dtype=np.int64), np.zeros(k.size)
+        kc = np.clip(k, self.k[0], self.k[-1])
+        j = np.clip(np.searchsorted(self.k, kc, side="right") - 1, 0, len(self.k) - 2)
+        return j.astype(np.int64), kc - self.k[j]
+
+    def q_terms(self, k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``Q(ik_f) = sum_p c[f, p] B[idx[f, p]]`` (see :func:`dynresp_py.aero.base.q_terms`)."""
+        j, dx = self._locate(k)
+        c = dx[:, None] ** np.arange(4)
+        return c.astype(complex), 4 * j[:, None] + np.arange(4), self._coefficients()
 
     def q_matrix(self, k: np.ndarray) -> np.ndarray:
         """Q at reduced frequencies ``k`` (nk_out,) -> (nk_out, n, n) complex."""
-        k = np.atleast_1d(np.asarray(k, dtype=float))
-        kc = np.clip(k, self.k[0], self.k[-1])
-        j = np.clip(np.searchsorted(self.k, kc, side="right") - 1, 0, max(len(self.k) - 2, 0))
-        if len(self.k) == 1:
-            out = np.repeat(self._flat[:1], len(k), axis=0)
-        else:
-            k0, k1 = self.k[j], self.k[j + 1]
-            w = ((kc - k0) / (k1 - k0))[:, None]
-            out = (1.0 - w) * self._flat[j] + w * self._flat[j + 1]
-        return out.reshape(len(k), self.n, self.n)
+        c, idx, B = self.q_terms(k)
+        return np.einsum("fp,fpij->fij", c, B[idx])
 
     def warnings(self) -> list[str]:
         """No standing warnings (the k range is checked by the analysis that needs it)."""

@@ -218,6 +218,37 @@ class StripAero:
             M = groups.setdefault((st.b, st.a), np.zeros((2, 2, self.n, self.n)))
             M += st.width * np.einsum("in,jm->ijnm", P, P)
         self._groups = [(b, a, M.reshape(4, self.n * self.n)) for (b, a), M in groups.items()]
+        self._basis = (np.concatenate([M.reshape(4, self.n, self.n) for _, _, M in self._groups]).astype(complex)
+                       if self._groups else np.zeros((0, self.n, self.n), dtype=complex))
+
+    def _group_coefficients(self, kk: np.ndarray) -> np.ndarray:
+        """Theodorsen's four [h, alpha] coefficients of every no-flap section at unit width (nk, 4 G)."""
+        cs = []
+        for b, a, _ in self._groups:
+            ks = kk[None, :] * (2.0 * b / self.refc)                            # (1, nk)
+            q1 = _strip_q_2dof(ks, np.array([[b]]), np.array([[a]]), np.array([[1.0]]),
+                               theodorsen_c(ks.ravel()).reshape(ks.shape))[0]   # (nk, 2, 2), unit width
+            cs.append(q1.reshape(kk.size, 4))
+        return np.concatenate(cs, axis=1) if cs else np.zeros((kk.size, 0), dtype=complex)
+
+    def q_terms(self, k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``Q(ik_f) = sum_j c[f, j] B[idx[f, j]]`` (see :func:`dynresp_py.aero.base.q_terms`): the
+        sections' Theodorsen coefficients times their fixed modal matrices; flapped strips as one
+        (nk, n, n) stack."""
+        kk = as_k_array(k)
+        c = self._group_coefficients(kk)
+        idx = np.broadcast_to(np.arange(c.shape[1], dtype=np.int64), c.shape)
+        B = self._basis
+        if self._flap:
+            flap = np.zeros((kk.size, self.n, self.n), dtype=complex)
+            for i in self._flap:
+                s, P = self.strips[i], self.phi_rows[i]
+                flap += np.einsum("im,fij,jn->fmn", P, strip_q(kk * 2.0 * s.b / self.refc, s.b, s.a, s.width,
+                                                               s.hinge), P)
+            c = np.concatenate([c, np.ones((kk.size, 1), dtype=complex)], axis=1)
+            idx = np.concatenate([idx, B.shape[0] + np.arange(kk.size, dtype=np.int64)[:, None]], axis=1)
+            B = np.concatenate([B, flap])
+        return c, np.ascontiguousarray(idx), B
 
     def cache_key(self) -> str:
         """A hash of the strips, their PHI rows and REFC (for reusing linear-block solutions)."""
@@ -236,11 +267,11 @@ class StripAero:
             ks = kk[None, :] * (2.0 * b / self.refc)                            # (1, nk)
             q1 = _strip_q_2dof(ks, np.array([[b]]), np.array([[a]]), np.array([[1.0]]),
                                theodorsen_c(ks.ravel()).reshape(ks.shape))[0]   # (nk, 2, 2), unit width
-            out += (q1.reshape(kk.size, 4) @ M).reshape(kk.size, self.n, self.n)
+            out += np.einsum("fi,ij->fj", q1.reshape(kk.size, 4), M).reshape(kk.size, self.n, self.n)  # no BLAS
         for i in self._flap:
             s, P = self.strips[i], self.phi_rows[i]
             qs = strip_q(kk * 2.0 * s.b / self.refc, s.b, s.a, s.width, s.hinge)
-            out += P.T[None] @ qs @ P[None]
+            out += np.einsum("im,fij,jn->fmn", P, qs, P)
         return out
 
 
@@ -281,4 +312,14 @@ def strips_from_deck(deck: Any, structure: Any, refc: float) -> StripAero | None
         prow = [structure.row(g, comp, c, fn) for (g, comp), fn in zip(dofs, fnames, strict=True)]
         strips.append(Strip(float(c["B"]), float(c["A"]), float(c["WIDTH"]), tuple(dofs), hinge, c["SID"]))
         rows.append(np.vstack(prow))
-    return StripAero(strips, rows, refc)
+    # one StripAero per distinct set of strips in a process (a study builds the same one per run)
+    key = (float(refc), tuple(strips), tuple(r.tobytes() for r in rows), tuple(r.shape for r in rows))
+    aero = _STRIP_CACHE.get(key)
+    if aero is None:
+        if len(_STRIP_CACHE) > 8:
+            _STRIP_CACHE.clear()
+        aero = _STRIP_CACHE[key] = StripAero(strips, rows, refc)
+    return aero
+
+
+_STRIP_CACHE: dict[tuple, StripAero] = {}

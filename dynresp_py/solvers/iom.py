@@ -24,7 +24,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.fft as sfft
+from numba import njit
 
+from ..aero.base import q_terms
 from ..errors import DeckError, NumericalCheckError
 from ..model.model import Model
 from ..nonlinear.elements import apply_preloads, compile_graph, reset_users
@@ -108,42 +110,224 @@ def linear_block_key(model: Model) -> str:
                  w.n if w else 0, w.dt if w else 0, crows, orders, bcols, dcols)
 
 
-def solve_linear_block(model: Model) -> LinearBlock:
-    """Steps 1-3 of the IOM for ``model`` (see the module docstring)."""
-    st, w = model.structure, model.window
-    assert w is not None
-    N, dt, n = w.n, w.dt, st.n
-    omega = 2.0 * np.pi * np.arange(N // 2 + 1) / (N * dt)
+FRF_TOL = 1e-8
+"""Relative accuracy of the frequency responses between exactly solved frequencies (see
+:func:`solve_linear_block`): far below the IOM's own discretization error (~1e-4 nRMS)."""
+ADAPTIVE_MIN_MODES = 6
+"""Below this many modes an exact solve costs less than the interpolation's bookkeeping."""
+COARSE_STRIDE = 32
+"""The first grid of exactly solved frequencies: every ``COARSE_STRIDE``-th FFT frequency."""
+
+
+@njit(cache=True, error_model="numpy")
+def _solve_stack(omega: np.ndarray, GM: np.ndarray, GC: np.ndarray, GK: np.ndarray, coef: np.ndarray,
+                 idx: np.ndarray, B: np.ndarray, q: float, rhs: np.ndarray,
+                 X: np.ndarray) -> int:  # pragma: no cover (compiled)
+    """X[f] = A(i omega_f)^-1 rhs with A = -omega^2 GM + i omega GC + GK - q sum_j coef[f, j] B[idx[f, j]]
+    (the aerodynamic terms of :func:`dynresp_py.aero.base.q_terms`; coef has 0 columns without
+    aerodynamics), by LU with partial pivoting, one small matrix at a time (no (nf, n, n)
+    temporaries). Returns the index of the first exactly singular A, or -1."""
     nf = omega.size
+    n = GM.shape[0]
+    m = rhs.shape[1]
+    A = np.empty((n, n), dtype=np.complex128)
+    R = np.empty((n, m), dtype=np.complex128)
+    nj = coef.shape[1]
+    for f in range(nf):
+        w = omega[f]
+        w2 = w * w
+        for i in range(n):
+            for j in range(n):
+                A[i, j] = complex(GK[i, j] - w2 * GM[i, j], w * GC[i, j])
+        for t in range(nj):
+            cf = q * coef[f, t]
+            if cf != 0:
+                b = idx[f, t]
+                for i in range(n):
+                    for j in range(n):
+                        A[i, j] -= cf * B[b, i, j]
+        for i in range(n):
+            for j in range(m):
+                R[i, j] = rhs[i, j]
+        for c in range(n):
+            p = c
+            big = abs(A[c, c])
+            for r in range(c + 1, n):
+                a = abs(A[r, c])
+                if a > big:
+                    big = a
+                    p = r
+            if not big > 0.0:
+                return f
+            if p != c:
+                for j in range(n):
+                    t = A[c, j]
+                    A[c, j] = A[p, j]
+                    A[p, j] = t
+                for j in range(m):
+                    t = R[c, j]
+                    R[c, j] = R[p, j]
+                    R[p, j] = t
+            inv = 1.0 / A[c, c]
+            for r in range(c + 1, n):
+                lf = A[r, c] * inv
+                if lf != 0:
+                    for j in range(c + 1, n):
+                        A[r, j] -= lf * A[c, j]
+                    for j in range(m):
+                        R[r, j] -= lf * R[c, j]
+        for j in range(m):
+            for i in range(n - 1, -1, -1):
+                acc = R[i, j]
+                for kk in range(i + 1, n):
+                    acc -= A[i, kk] * X[f, kk, j]
+                X[f, i, j] = acc / A[i, i]
+    return -1
+
+
+class _Solver:
+    """Exact solves of the linear block at chosen FFT frequencies (aero evaluated only there)."""
+
+    def __init__(self, model: Model, omega: np.ndarray, rhs: np.ndarray) -> None:
+        st = model.structure
+        self.model, self.omega, self.rhs = model, omega, np.ascontiguousarray(rhs, dtype=float)
+        self.GM, self.GC, self.GK = (np.ascontiguousarray(a, dtype=float) for a in (st.GM, st.GC, st.GK))
+        self.q = model.q
+        self.aero = model.aero if (model.aero is not None and self.q > 0.0) else None
+        self.n = st.n
+        self.chunk = max(16, int(CHUNK_BYTES // (16 * self.n * self.n)))
+        self.count = 0
+
+    def __call__(self, idx: np.ndarray, X: np.ndarray) -> None:
+        """X[idx] = A^-1 rhs at the frequencies omega[idx]; NumericalCheckError when A is singular."""
+        n, m = self.n, self.rhs.shape[1]
+        for i0 in range(0, idx.size, self.chunk):
+            sel = idx[i0:i0 + self.chunk]
+            om = self.omega[sel]
+            if self.aero is not None:
+                c, ti, B = q_terms(self.aero, om * self.model.refc / (2.0 * self.model.velocity))
+            else:
+                c, ti, B = (np.zeros((sel.size, 0), dtype=complex), np.zeros((sel.size, 0), dtype=np.int64),
+                            np.zeros((0, n, n), dtype=complex))
+            out = np.empty((sel.size, n, m), dtype=complex)
+            bad = _solve_stack(om, self.GM, self.GC, self.GK, np.ascontiguousarray(c, dtype=complex),
+                               np.ascontiguousarray(ti, dtype=np.int64), np.ascontiguousarray(B, dtype=complex),
+                               self.q, self.rhs, out)
+            if bad < 0 and not np.all(np.isfinite(out)):
+                bad = int(np.nonzero(~np.all(np.isfinite(out.reshape(sel.size, -1)), axis=1))[0][0])
+            if bad >= 0:
+                raise NumericalCheckError(
+                    f"the linear block A(i omega) is singular at {om[bad] / (2 * np.pi):.4g} Hz"
+                    + (" (omega = 0: a mode with no stiffness; add a fictitious spring with CELAS2 and cancel "
+                       "it with a GAIN in the loop until the SWITCH)" if om[bad] == 0 else ""),
+                    check="linear_block_singular")
+            X[sel] = out
+            self.count += sel.size
+
+
+@njit(cache=True, error_model="numpy")
+def _lagrange4(Xf: np.ndarray, known: np.ndarray, at: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
+    """out[i] = the cubic through Xf at the 4 known indices nearest at[i] (2 each side where there are)."""
+    nk = known.size
+    for i in range(at.size):
+        t = float(at[i])
+        lo = 0
+        hi = nk
+        while lo < hi:  # first known index >= at[i]
+            mid = (lo + hi) // 2
+            if known[mid] < at[i]:
+                lo = mid + 1
+            else:
+                hi = mid
+        j = min(max(lo - 2, 0), nk - 4)
+        for p in range(4):
+            wp = 1.0
+            xp = float(known[j + p])
+            for q in range(4):
+                if q != p:
+                    xq = float(known[j + q])
+                    wp *= (t - xq) / (xp - xq)
+            row = known[j + p]
+            for c in range(Xf.shape[1]):
+                out[i, c] += wp * Xf[row, c]
+
+
+def _cubic_at(X: np.ndarray, known: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """The local cubic (Lagrange through the 4 nearest known points: 2 on each side where there are)
+    of X (nf, ...) on the sorted indices ``known``, evaluated at the indices ``at``."""
+    Xf = X.reshape(X.shape[0], -1)
+    out = np.zeros((at.size, Xf.shape[1]), dtype=X.dtype)
+    _lagrange4(Xf, known.astype(np.int64), at.astype(np.int64), out)
+    return out.reshape((at.size,) + X.shape[1:])
+
+
+def frequency_responses(model: Model, omega: np.ndarray, rhs: np.ndarray, tol: float = FRF_TOL,
+                        stride: int = COARSE_STRIDE) -> tuple[np.ndarray, int]:
+    """``X[f] = A(i omega_f)^-1 rhs`` (nf, n, m) at the uniform FFT frequencies ``omega`` (rad/s).
+
+    Solved exactly on every ``stride``-th frequency, then refined by bisection: the midpoint of
+    every interval is solved and compared with the cubic through the coarser points; an
+    interval whose midpoint misses by more than ``tol`` times the largest |X| of its column is split
+    again, down to stride 1 (every frequency exact: the resonances). The remaining frequencies,
+    where the responses are smooth, come from the cubic through the nearest solved points; their
+    error is below the midpoint test of the coarser level (a cubic's error falls 16x per halving).
+    A resonance cannot hide between points: its tail decays like 1/distance, far above ``tol``.
+    The interpolant is the local cubic through the 4 nearest solved points.
+    Returns X and the number of frequencies solved exactly. ``stride=1`` solves all.
+    """
+    nf = omega.size
+    n, m = model.structure.n, rhs.shape[1]
+    X = np.zeros((nf, n, m), dtype=complex)
+    solve = _Solver(model, omega, rhs)
+    if m == 0:
+        return X, 0
+    stride = max(1, min(int(stride), (nf - 1) // 4))
+    if stride <= 1 or n < ADAPTIVE_MIN_MODES:
+        solve(np.arange(nf), X)
+        return X, solve.count
+    coarse = np.unique(np.r_[np.arange(0, nf, stride), nf - 1])
+    solve(coarse, X)
+    known = np.zeros(nf, dtype=bool)
+    known[coarse] = True
+    lo, hi = coarse[:-1], coarse[1:]  # the intervals still to test
+    while lo.size:
+        keep = hi - lo > 1
+        lo, hi = lo[keep], hi[keep]
+        if not lo.size:
+            break
+        mid = (lo + hi) // 2
+        guess = _cubic_at(X, np.nonzero(known)[0], mid)
+        solve(mid, X)
+        known[mid] = True
+        scale = np.abs(X[known]).max(axis=(0, 1))  # per column
+        scale[scale == 0] = 1.0
+        bad = (np.abs(X[mid] - guess) / scale).max(axis=(1, 2)) > tol
+        lo, hi = np.r_[lo[bad], mid[bad]], np.r_[mid[bad], hi[bad]]
+    todo = np.nonzero(~known)[0]
+    if todo.size:
+        X[todo] = _cubic_at(X, np.nonzero(known)[0], todo)
+    return X, solve.count
+
+
+def solve_linear_block(model: Model, exact_all: bool = False) -> LinearBlock:
+    """Steps 1-3 of the IOM for ``model`` (see the module docstring).
+
+    The frequency responses come from :func:`frequency_responses` (exact solves where they vary
+    fast, a cubic spline to ``FRF_TOL`` where they are smooth); ``exact_all=True`` solves at every
+    FFT frequency (the reference the faster route is checked against).
+    """
+    w = model.window
+    assert w is not None
+    N, dt = w.n, w.dt
+    omega = 2.0 * np.pi * np.arange(N // 2 + 1) / (N * dt)
     crows, orders, bcols, fdofs, dcols = _loop_arrays(model)
-    rhs = np.concatenate([bcols, dcols], axis=1).astype(complex)
+    rhs = np.concatenate([bcols, dcols], axis=1)
     na, nd = bcols.shape[1], dcols.shape[1]
-    xb = np.empty((nf, n, na), dtype=complex)
-    xd = np.empty((nf, n, nd), dtype=complex)
-    q = model.q
-    aero = model.aero if (model.aero is not None and q > 0.0) else None
-    chunk = max(16, int(CHUNK_BYTES // (16 * n * n * 3)))
-    kmax = 0.0
-    for i0 in range(0, nf, chunk):
-        om = omega[i0:i0 + chunk]
-        A = -(om**2)[:, None, None] * st.GM + 1j * om[:, None, None] * st.GC + st.GK  # complex (nc, n, n)
-        if aero is not None:
-            k = om * model.refc / (2.0 * model.velocity)
-            kmax = max(kmax, float(k[-1]))
-            A -= q * aero.q_matrix(k)
-        try:
-            X = np.linalg.solve(A, np.broadcast_to(rhs, (A.shape[0], n, na + nd)))
-        except np.linalg.LinAlgError:
-            X = None
-        if X is None or not np.all(np.isfinite(X)):
-            bad = _first_singular(A)
-            raise NumericalCheckError(
-                f"the linear block A(i omega) is singular at {om[bad] / (2 * np.pi):.4g} Hz"
-                + (" (omega = 0: a mode with no stiffness; add a fictitious spring with CELAS2 and cancel it "
-                   "with a GAIN in the loop until the SWITCH)" if om[bad] == 0 else ""),
-                check="linear_block_singular")
-        xb[i0:i0 + chunk] = X[:, :, :na]
-        xd[i0:i0 + chunk] = X[:, :, na:]
+    X, n_exact = frequency_responses(model, omega, rhs, stride=1 if exact_all else COARSE_STRIDE)
+    xb = X[:, :, :na]
+    xd = X[:, :, na:]
+    aero = model.aero if (model.aero is not None and model.q > 0.0) else None
+    kmax = float(omega[-1] * model.refc / (2.0 * model.velocity)) if aero is not None else 0.0
     ylu_disp = np.einsum("sn,fna->fsa", crows, xb)
     ylu = ylu_disp * derivative_factors(omega, orders)[:, :, None]
     # the march works on displacements (a VELO / ACCE sensor is differentiated inside the step)
