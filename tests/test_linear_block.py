@@ -1,0 +1,125 @@
+"""The linear block's shortcuts against the direct computation they replace, and the tabulated-Q
+interpolation against Theodorsen's exact strip Q (independent: Hankel functions, not the table)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import dynresp_py as dr
+from dynresp_py.aero.qtable import TabulatedAero
+from dynresp_py.aero.theodorsen import Strip, StripAero
+from dynresp_py.model import model as mm
+from dynresp_py.solvers import iom
+
+ROOT = Path(__file__).resolve().parents[1]
+FIN = ROOT / "decks" / "missile_fin" / "fin_softening.dat"
+SECTION = ROOT / "decks" / "section" / "section_linear.dat"
+
+
+def test_adaptive_frequency_responses_match_a_direct_solve_at_every_frequency() -> None:
+    """The 18-mode fin: exact solves at a fraction of the FFT frequencies plus the local cubic agree
+    with numpy.linalg.solve of the full (nf, n, n) stack (assembled here from GM, GC, GK, q_matrix)
+    to the interpolation tolerance FRF_TOL (relative to the largest response of each column)."""
+    m = mm.build(dr.load_deck(FIN, {"AERO.V": 140.0}))
+    st, w = m.structure, m.window
+    omega = 2 * np.pi * np.arange(w.n // 2 + 1) / (w.n * w.dt)
+    _, _, bcols, _, dcols = iom._loop_arrays(m)
+    rhs = np.concatenate([bcols, dcols], axis=1)
+    X, n_exact = iom.frequency_responses(m, omega, rhs)
+    A = -(omega**2)[:, None, None] * st.GM + 1j * omega[:, None, None] * st.GC + st.GK
+    A -= m.q * m.aero.q_matrix(omega * m.refc / (2 * m.velocity))
+    ref = np.linalg.solve(A, np.broadcast_to(rhs.astype(complex), (omega.size,) + rhs.shape))
+    err = (np.abs(X - ref).max(axis=(0, 1)) / np.abs(ref).max(axis=(0, 1))).max()
+    assert err < iom.FRF_TOL
+    assert n_exact < 0.3 * omega.size  # the point of it: most frequencies are not solved
+    # the resonances (modes up to 108 Hz) are all solved exactly
+    assert n_exact > np.count_nonzero(omega < 2 * np.pi * 150.0)
+
+
+def test_block_kernel_reports_a_singular_matrix() -> None:
+    """A mode without stiffness and no aerodynamics: A(0) is singular; the message says omega = 0."""
+    m = mm.build(dr.load_deck(SECTION, {"CELAS2.102.K": 0.0}))
+    m.aero = None
+    with pytest.raises(dr.NumericalCheckError, match="omega = 0"):
+        iom.solve_linear_block(m)
+
+
+def _section_strips(m: mm.Model) -> StripAero:
+    """Theodorsen's strip of the section deck (b = 0.5 m, a = -0.2, unit width; PHI of the deck)."""
+    st = m.structure
+    return StripAero([Strip(0.5, -0.2, 1.0, ((1, 3), (1, 5)))], [np.vstack([st.phi[(1, 3)], st.phi[(1, 5)]])],
+                     m.refc)
+
+
+def test_spline_table_error_falls_as_h4_against_exact_strips() -> None:
+    """Off-grid k in [1, 5]: the cubic spline's error against the exact Q falls ~16x per halving of
+    the table step (fourth order), the linear one ~4x; near k = 0 the k log k of C(k) needs a graded
+    grid (on a uniform one its error spreads a few steps into the table)."""
+    m = mm.build(dr.load_deck(SECTION))
+    exact = _section_strips(m)
+    rng = np.random.default_rng(3)
+    k_off = 1.0 + (np.arange(1600) + 0.37) * 0.0025  # dense, off every grid
+    q_ex = exact.q_matrix(k_off)
+    scale = np.abs(q_ex).max()
+    err = {"cubic": [], "linear": []}
+    for h in (0.1, 0.05, 0.025):
+        k = np.arange(0.0, 6.0 + h / 2, h)
+        for interp in err:
+            tab = TabulatedAero(k, exact.q_matrix(k), interp=interp)
+            err[interp].append(np.abs(tab.q_matrix(k_off) - q_ex).max() / scale)
+    c, lin = np.array(err["cubic"]), np.array(err["linear"])
+    assert np.all(c[:-1] / c[1:] > 11.0)   # fourth order (16x; third order would give 8x)
+    assert np.all(lin[:-1] / lin[1:] > 3.5)  # second order (4x)
+    assert c[1] < 2e-9 and lin[1] > 100 * c[1]  # at h = 0.05 (measured 6.6e-10)
+    # the graded grid of docs/aero-tables.md: geometric below k = 0.5, step 0.05 above
+    kg = np.unique(np.r_[0.0, np.geomspace(1e-4, 0.5, 40), np.arange(0.5, 6.0, 0.05)])
+    tab = TabulatedAero(kg, exact.q_matrix(kg))
+    k_low = rng.uniform(1e-4, 0.5, 400)
+    q_low = exact.q_matrix(k_low)
+    assert np.abs(tab.q_matrix(k_low) - q_low).max() / np.abs(q_low).max() < 1e-5
+
+
+def test_table_above_its_range_holds_the_last_value() -> None:
+    k = np.array([0.0, 0.1, 0.2, 0.4])
+    q = (np.arange(4.0)[:, None, None] * (1 + 2j)) * np.ones((4, 2, 2))
+    tab = TabulatedAero(k, q)
+    np.testing.assert_allclose(tab.q_matrix(np.array([0.4, 0.9, 50.0])), q[[3, 3, 3]], rtol=1e-14)
+    np.testing.assert_allclose(tab.q_matrix(k), q, rtol=1e-14)  # through the table points
+
+
+def _th_error(dt: float, aero_of, ref: dr.Result) -> float:  # noqa: ANN001
+    m = mm.build(dr.load_deck(SECTION, {"TIMEF.1.DT": dt}))
+    m.aero = aero_of(m)
+    r = iom.run_model(m)
+    step = int(round(dt / ref.dt))
+    a, b = r.signals["TH"], ref.signals["TH"][::step][: r.time.size]
+    z = r.time < r.zone_end
+    return float(np.sqrt(np.mean((a[z] - b[z]) ** 2)) / np.sqrt(np.mean(b[z] ** 2)))
+
+
+def test_dt_convergence_with_a_spline_table_against_exact_strips() -> None:
+    """The section with a tabulated Theodorsen Q (graded grid, 0.05 step above k = 0.5): with the
+    cubic spline the IOM's error against an exact-strip run at DT/16 falls ~4x per halving of DT
+    (second order); the same table interpolated linearly stalls on its interpolation error."""
+    dt0 = 0.002
+
+    def exact(m: mm.Model) -> StripAero:
+        return _section_strips(m)
+
+    def table(interp: str):  # noqa: ANN202
+        def make(m: mm.Model) -> TabulatedAero:
+            k = np.unique(np.r_[0.0, np.geomspace(1e-4, 0.5, 40), np.arange(0.5, 420.0, 0.05)])
+            return TabulatedAero(k, _section_strips(m).q_matrix(k), interp=interp)
+        return make
+
+    m = mm.build(dr.load_deck(SECTION, {"TIMEF.1.DT": dt0 / 16}))
+    m.aero = exact(m)
+    ref = iom.run_model(m)
+    cub = [_th_error(dt0 / 2**j, table("cubic"), ref) for j in range(4)]
+    lin = [_th_error(dt0 / 2**j, table("linear"), ref) for j in range(4)]
+    ratios = np.array(cub[:-1]) / np.array(cub[1:])
+    assert np.all((ratios > 3.0) & (ratios < 6.0)), cub
+    assert lin[-1] > 3 * cub[-1] and lin[-2] / lin[-1] < 2.0, lin  # the floor of linear interpolation
