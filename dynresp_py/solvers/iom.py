@@ -115,7 +115,7 @@ FRF_TOL = 1e-8
 :func:`solve_linear_block`): far below the IOM's own discretization error (~1e-4 nRMS)."""
 ADAPTIVE_MIN_MODES = 6
 """Below this many modes an exact solve costs less than the interpolation's bookkeeping."""
-COARSE_STRIDE = 32
+COARSE_STRIDE = 64
 """The first grid of exactly solved frequencies: every ``COARSE_STRIDE``-th FFT frequency."""
 
 
