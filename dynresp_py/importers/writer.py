@@ -1,0 +1,336 @@
+"""An :class:`ImportedModel` -> this project's deck: OUT.dat with INCLUDE files beside it.
+
+Files written (all or none: each goes to a temporary name first, then is renamed):
+
+* ``OUT.dat``: header comment, AERO (this project's order ``ACSID V RHO REFC MACH``), FLUTTER,
+  FLFACT, and INCLUDEs of the two files below;
+* ``OUT_structure.inc``: MODE (and GMASS / GSTIF / GDAMP, upper triangle only: the deck adds
+  (I,J) and (J,I)) and the PHI rows at the grids the splines need, basic components;
+* ``OUT_aero.inc``: GRID (basic), CAERO1, AEFACT, SET1, SPLINE1, MKAERO1, AEROS;
+* ``OUT_qhh.h5`` when the model carries a Q(ik) table (QHHFILE layout: datasets ``k``, ``qhh``).
+
+A SPLINE2 (beam spline) is carried, in this phase, as a SPLINE1 surface spline over the beam
+grids and two points per grid at +-half the mean chord along the x axis of the spline's system,
+moving rigidly with the beam grid (u = u_g + theta_g x r): the beam's bending and torsion reach
+the boxes through the thin-plate spline.
+"""
+
+from __future__ import annotations
+
+import os
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import DeckError
+from .model import FlutterCase, ImportedModel, Modes, Spline
+
+
+def num(x: float) -> str:
+    """A real as deck text, full precision (``repr`` of the float)."""
+    return repr(float(x))
+
+
+@dataclass
+class Written:
+    """What :func:`write_deck` did: paths, counts, notes for the report."""
+
+    paths: list[str]
+    n_modes: int
+    cards: Counter = field(default_factory=Counter)
+    notes: list[str] = field(default_factory=list)
+    flutter: FlutterCase | None = None
+
+
+def _damping(m: ImportedModel, freq: np.ndarray) -> np.ndarray:
+    """Modal damping ratio from TABDMP1: Nastran's KDAMP=1 (viscous) meaning, zeta = g / 2."""
+    if m.damping is None:
+        return np.zeros_like(freq)
+    f, g = np.asarray(m.damping["f"]), np.asarray(m.damping["g"])
+    val = np.interp(freq, f, g)
+    t = m.damping["type"]
+    if t == "G":
+        return val / 2.0
+    if t == "CRIT":
+        return val
+    if t == "Q":
+        return np.where(val > 0, 1.0 / (2.0 * np.where(val > 0, val, 1.0)), 0.0)
+    raise DeckError(f"TABDMP1 TYPE {t!r}: expected G, CRIT or Q", file=m.source)
+
+
+def _needed_rows(m: ImportedModel, modes: Modes | None) -> tuple[list[int], dict[int, np.ndarray]]:
+    """The spline grids, and their six basic rows (n,) each (zero rows for constrained grids)."""
+    grids: list[int] = []
+    rows: dict[int, np.ndarray] = {}
+    if modes is None:
+        return grids, rows
+    have = modes.grids()
+    for sp in m.splines:
+        if sp.setg not in m.sets:
+            raise DeckError(f"SET1 {sp.setg} is not defined", file=sp.file or m.source, line=sp.line or None,
+                            card="SPLINE1" if sp.kind == "SURFACE" else "SPLINE2", field="SETG")
+        file, line = m.where.get(f"SET1 {sp.setg}", (sp.file, sp.line))
+        for g in m.sets[sp.setg]:
+            if g in rows:
+                continue
+            if g not in m.grids:
+                raise DeckError(f"grid {g} has no GRID card (used by spline {sp.eid})", file=file, line=line,
+                                card="SET1", field=str(sp.setg))
+            if g not in have:
+                zero = m.zero_dofs.get(g, set())
+                if not {1, 2, 3} <= zero:
+                    raise DeckError(f"grid {g} (spline {sp.eid}) has no row in the modes ({modes.source}) and "
+                                    "is not constrained (PS/SPC1): the modes lack it", file=file, line=line,
+                                    card="SET1", field=str(sp.setg))
+            rows[g] = np.array([modes.phi.get((g, c), np.zeros(modes.n)) for c in range(1, 7)])
+            grids.append(g)
+    return grids, rows
+
+
+def _beam_points(m: ImportedModel, sp: Spline, rows: dict[int, np.ndarray], next_id: int
+                 ) -> tuple[list[tuple[int, np.ndarray, np.ndarray]], int]:
+    """Two rigid offset points per beam grid (see the module docstring): (id, xyz, rows (3, n))."""
+    panel = next((p for p in m.panels if p.eid == sp.caero), None)
+    if panel is None:
+        raise DeckError(f"CAERO1 {sp.caero} is not defined", file=sp.file, line=sp.line, card="SPLINE2",
+                        field="CAERO")
+    d = 0.25 * (panel.x12 + panel.x43)
+    sysm = m.systems.get(sp.cid)
+    if sysm is None:
+        raise DeckError(f"coordinate system {sp.cid} is not defined", file=sp.file, line=sp.line, card="SPLINE2",
+                        field="CID")
+    ex = sysm.T[:, 0]
+    out = []
+    for g in m.sets[sp.setg]:
+        xg = m.grids[g].xyz
+        u, th = rows[g][:3], rows[g][3:]
+        for s in (-1.0, 1.0):
+            r = s * d * ex
+            out.append((next_id, xg + r, u + np.cross(th.T, r).T))
+            next_id += 1
+    return out, next_id
+
+
+def write_deck(m: ImportedModel, modes: Modes | None, out: str, sid: int | None = None) -> Written:
+    """Write the deck of ``m`` (modes in basic components, or ``m.mhh``/``m.khh``) to ``out``."""
+    base = os.path.splitext(out)[0]
+    stem = os.path.basename(base)
+    res = Written([], 0)
+    texts: dict[str, list[str]] = {"structure": [], "aero": [], "main": []}
+    S, A, D = texts["structure"], texts["aero"], texts["main"]
+    # --- structure -------------------------------------------------------------------
+    if modes is not None:
+        n = modes.n
+        zeta = _damping(m, modes.freq)
+        S.append(f"$ {n} modes from {modes.source}: MODE MID FREQ(Hz) GENM ZETA")
+        for i in range(n):
+            if modes.genm[i] <= 0:
+                raise DeckError(f"mode {i + 1} has generalized mass {modes.genm[i]} (<= 0)", file=modes.source)
+            S.append(f"MODE,{i + 1},{num(modes.freq[i])},{num(modes.genm[i])},{num(zeta[i])}")
+            # MODE sets GK = GENM (2 pi FREQ)^2; the printed stiffness may differ in the last digits
+            dk = modes.genk[i] - modes.genm[i] * (2 * np.pi * modes.freq[i]) ** 2
+            if modes.genk[i] != 0 and abs(dk) > 1e-6 * abs(modes.genk[i]):
+                S.append(f"GSTIF,{i + 1},{i + 1},{num(dk)}")
+                res.cards["GSTIF"] += 1
+        res.cards["MODE"] += n
+    elif m.mhh is not None and m.khh is not None:
+        n = m.mhh.shape[0]
+        S.append(f"$ {n} generalized coordinates from {m.source}: diagonal in MODE, the rest in GMASS/GSTIF/GDAMP")
+        bhh = m.bhh if m.bhh is not None else np.zeros((n, n))
+        for i in range(n):
+            mi, ki = m.mhh[i, i], m.khh[i, i]
+            if mi <= 0:
+                raise DeckError(f"MHH({i + 1},{i + 1}) = {mi} is not positive", file=m.source)
+            f = np.sqrt(max(ki, 0.0) / mi) / (2 * np.pi)
+            S.append(f"MODE,{i + 1},{num(f)},{num(mi)},0.0")
+            rest = ki - mi * (2 * np.pi * f) ** 2
+            if rest != 0.0:
+                S.append(f"GSTIF,{i + 1},{i + 1},{num(rest)}")
+        for name, mat in (("GMASS", m.mhh), ("GSTIF", m.khh), ("GDAMP", bhh)):
+            for i in range(n):
+                for j in range(i + 1 if name != "GDAMP" else i, n):
+                    if mat[i, j] != 0.0:
+                        S.append(f"{name},{i + 1},{j + 1},{num(mat[i, j])}")
+                        res.cards[name] += 1
+            asym = np.max(np.abs(mat - mat.T)) if n else 0.0
+            if asym > 1e-9 * max(np.max(np.abs(mat)), 1e-300):
+                res.notes.append(f"{name}: the matrix is not symmetric (max |A - A^T| = {asym:.3g}); "
+                                 "its upper triangle is used")
+        res.cards["MODE"] += n
+    else:
+        raise DeckError("no modes: give --modes (OP2, f06, printed .out) or --op4 with MHH and KHH", file=m.source)
+    res.n_modes = n
+    # --- aero ---------------------------------------------------------------------------
+    grids, rows = _needed_rows(m, modes)
+    next_id = 10 ** len(str(max(m.grids) if m.grids else 1)) * 10
+    extra_sets: dict[int, list[int]] = {}
+    extra_pts: list[tuple[int, np.ndarray, np.ndarray]] = []
+    for sp in m.splines:
+        if sp.kind == "BEAM":
+            pts, next_id = _beam_points(m, sp, rows, next_id)
+            extra_pts.extend(pts)
+            extra_sets[sp.eid] = [p[0] for p in pts]
+            res.notes.append(f"SPLINE2 {sp.eid} (beam spline on the y axis of system {sp.cid}) written as a "
+                             f"SPLINE1 over its {len(m.sets[sp.setg])} grids and {len(pts)} rigid offset points "
+                             f"(+-half the mean chord along that system's x axis)")
+    for g in grids:
+        for c in range(1, 7):
+            S.append(f"PHI,{g},{c}," + ",".join(num(v) for v in rows[g][c - 1]))
+        res.cards["PHI"] += 6
+    for pid, _, r in extra_pts:
+        for c in range(3):
+            S.append(f"PHI,{pid},{c + 1}," + ",".join(num(v) for v in r[c]))
+        res.cards["PHI"] += 3
+    case = _choose_case(m, sid, res)
+    mach = case.mach[0] if case else (m.mkaero[0][0][0] if m.mkaero else 0.0)
+    supersonic = mach >= 1.0
+    if m.panels:
+        for g in grids:
+            x = m.grids[g].xyz
+            A.append(f"GRID,{g},0,{num(x[0])},{num(x[1])},{num(x[2])}")
+        for pid, x, _ in extra_pts:
+            A.append(f"GRID,{pid},0,{num(x[0])},{num(x[1])},{num(x[2])}")
+        res.cards["GRID"] += len(grids) + len(extra_pts)
+        for p in m.panels:
+            A.append(f"CAERO1,{p.eid},0,0,{p.nspan},{p.nchord},{p.lspan},{p.lchord},1")
+            A.append("," + ",".join(num(v) for v in (*p.p1, p.x12, *p.p4, p.x43)))
+            res.cards["CAERO1"] += 1
+        used_aefact = {p.lspan for p in m.panels} | {p.lchord for p in m.panels}
+        for sidf, vals in sorted(m.aefact.items()):
+            if sidf in used_aefact and sidf:
+                A.append(f"AEFACT,{sidf}," + ",".join(num(v) for v in vals))
+                res.cards["AEFACT"] += 1
+        for sp in m.splines:
+            setid = sp.setg
+            ids = list(m.sets[setid])
+            if sp.kind == "BEAM":
+                setid = next_id
+                next_id += 1
+                ids = ids + extra_sets[sp.eid]
+            A.append(f"SET1,{setid}," + ",".join(map(str, ids)))
+            A.append(f"SPLINE1,{sp.eid},{sp.caero},{sp.box1},{sp.box2},{setid},{num(sp.dz)}")
+            res.cards["SET1"] += 1
+            res.cards["SPLINE1"] += 1
+        machs_k = _mkaero(m, mach, res)
+        for i in range(0, len(machs_k), 8):
+            A.append(f"MKAERO1,{num(mach)}")
+            A.append("," + ",".join(num(k) for k in machs_k[i:i + 8]))
+            res.cards["MKAERO1"] += 1
+        refc = m.refc
+        if m.symxz or m.refb or m.refs:
+            A.append(f"AEROS,0,0,{num(refc) if refc else ''},{num(m.refb) if m.refb else ''},"
+                     f"{num(m.refs) if m.refs else ''},{m.symxz}")
+            res.cards["AEROS"] += 1
+    # --- main deck --------------------------------------------------------------------
+    D.append(f"$ Imported by dynresp import from {os.path.basename(m.source)}")
+    D.append(f"$ units: {m.units}")
+    D.append(f"INCLUDE '{stem}_structure.inc'")
+    if m.panels:
+        if supersonic:
+            D.append(f"$ INCLUDE '{stem}_aero.inc'  (Mach {mach}: the doublet lattice is subsonic; the aero "
+                     "cards are translated but not used)")
+            res.notes.append(f"Mach {mach} >= 1: the doublet-lattice aerodynamics here are subsonic; the panels "
+                             "and splines are written but their INCLUDE is commented out")
+        else:
+            D.append(f"INCLUDE '{stem}_aero.inc'")
+    qpath = None
+    if m.qhh is not None and m.qhh_k is not None:
+        qpath = base + "_qhh.h5"
+        D.append(f"QHHFILE,{os.path.basename(qpath)}")
+        res.cards["QHHFILE"] += 1
+    refc = m.refc if m.refc else 1.0
+    if case is not None and case.method in ("PK", "PKNL", "PKS", "PKNLS") and not (supersonic and m.panels):
+        vels = [abs(v) for v in case.velocity]
+        rho = case.density[0]
+        D.append(f"AERO,0,{num(vels[0])},{num(rho)},{num(refc)},{num(mach)}")
+        D.append(f"FLUTTER,{case.sid},PK,{case.sid}" + (f",{case.nvalue}" if case.nvalue else ""))
+        vv = _dedup(vels) if case.method.startswith("PKNL") else vels
+        D.append(f"FLFACT,{case.sid}," + ",".join(num(v) for v in vv))
+        res.cards.update({"AERO": 1, "FLUTTER": 1, "FLFACT": 1})
+    else:
+        v = m.velocity or 1.0
+        rho = case.density[0] if case else m.rhoref
+        D.append(f"AERO,0,{num(v)},{num(rho)},{num(refc)},{num(mach if mach < 1 else 0.0)}")
+        res.cards["AERO"] += 1
+    # --- write all or nothing -----------------------------------------------------------
+    files = {out: D, base + "_structure.inc": S}
+    if m.panels:
+        files[base + "_aero.inc"] = A
+    tmp: list[tuple[str, str]] = []
+    try:
+        for path, lines in files.items():
+            t = path + ".tmp"
+            with open(t, "w", encoding="utf-8") as fh:
+                fh.write("\n".join(lines) + "\n")
+            tmp.append((t, path))
+        if qpath is not None:
+            import h5py
+
+            t = qpath + ".tmp"
+            with h5py.File(t, "w") as f:
+                f["k"] = np.asarray(m.qhh_k, dtype=float)
+                f["qhh"] = np.asarray(m.qhh, dtype=complex)
+            tmp.append((t, qpath))
+    except OSError as e:
+        for t, _ in tmp:
+            if os.path.exists(t):
+                os.remove(t)
+        raise DeckError(f"cannot write: {e.strerror}", file=out) from None
+    for t, path in tmp:
+        os.replace(t, path)
+    res.paths = [p for _, p in tmp]
+    res.flutter = case
+    return res
+
+
+def _dedup(v: list[float]) -> list[float]:
+    out: list[float] = []
+    for x in v:
+        if not out or x != out[-1]:
+            out.append(x)
+    return out
+
+
+def _choose_case(m: ImportedModel, sid: int | None, res: Written) -> FlutterCase | None:
+    if not m.flutter:
+        return None
+    if sid is None:
+        case = m.flutter[0]
+        if len(m.flutter) > 1:
+            res.notes.append(f"{len(m.flutter)} FLUTTER cards: SID {case.sid} written (choose with --sid)")
+    else:
+        case = next((c for c in m.flutter if c.sid == sid), None)
+        if case is None:
+            raise DeckError(f"no FLUTTER card with SID {sid} (have: {', '.join(str(c.sid) for c in m.flutter)})",
+                            file=m.source)
+    if case.method.startswith("PKNL"):
+        res.notes.append(f"FLUTTER {case.sid} PKNL ({len(case.density)} matched density/Mach/velocity points, "
+                         f"density {min(case.density):.6g} to {max(case.density):.6g}): written as PK at the first "
+                         "point's density over its velocities; the matched-point sweep is not yet a deck card "
+                         "(run it with --set AERO.RHO=... per point)")
+    elif case.method in ("K", "KE"):
+        res.notes.append(f"FLUTTER {case.sid} method {case.method} lists reduced frequencies "
+                         f"{case.rfreq}, not airspeeds: no FLUTTER card written (add FLUTTER/FLFACT "
+                         "airspeeds, PK)")
+    else:
+        if len(case.density) > 1 or len(case.mach) > 1:
+            res.notes.append(f"FLUTTER {case.sid} PK lists {len(case.density)} densities and {len(case.mach)} "
+                             "Mach numbers: the first of each is written")
+    if any(v < 0 for v in case.velocity):
+        res.notes.append("negative FLFACT velocities (Nastran's request to print eigenvectors) taken as their "
+                         "magnitude")
+    return case
+
+
+def _mkaero(m: ImportedModel, mach: float, res: Written) -> list[float]:
+    """The reduced frequencies tabulated at ``mach`` (every MKAERO1/2 listing it; else the nearest Mach)."""
+    if not m.mkaero:
+        raise DeckError("no MKAERO1/MKAERO2 card: the reduced frequencies of the aero table are unknown",
+                        file=m.source)
+    allm = sorted({x for ms, _ in m.mkaero for x in ms})
+    use = mach if mach in allm else min(allm, key=lambda x: abs(x - mach))
+    if use != mach:
+        res.notes.append(f"no MKAERO at Mach {mach}: the k list of Mach {use} is used")
+    ks = sorted({k for ms, kl in m.mkaero if use in ms for k in kl})
+    return ks
