@@ -62,24 +62,34 @@ def finish_modes(m: ImportedModel, modes: Modes) -> Modes:
 
 
 def import_nastran(job: str, out: str, modes: str | None = None, op4: str | None = None,
-                   sid: int | None = None) -> ImportResult:
-    """``dynresp import nastran``: read ``job`` (+ modes / OUTPUT4), write the deck ``out``."""
+                   sid: int | None = None, dmig: dict[str, str] | None = None) -> ImportResult:
+    """``dynresp import nastran``: read ``job`` (+ modes / OUTPUT4 / DMIG), write the deck ``out``.
+
+    ``dmig`` selects DMIG matrices of the job by name: ``{"K": "KAAX", "M": ..., "B": ...}``.
+    """
+    from .dmig import apply_dmig
+
     m = read_job(job)
     md = None
     if modes:
-        md = finish_modes(m, read_modes(modes))
+        raw = check_lmodes(m, read_modes(modes))
+        if dmig:
+            apply_dmig(m, dmig, raw)
+        md = modes_to_basic(m, raw)
     if op4:
         from .op4 import read_op4
 
         mats = read_op4(op4)
         _apply_op4(m, mats, op4)
     if md is None and m.mhh is None:
-        if m.dmig:
-            from .dmig import apply_dmig
-
-            apply_dmig(m)
-        if m.mhh is None:
-            raise DeckError("no modes: give --modes FILE (OP2, f06 or NASTRAN-95 .out) or --op4 FILE", file=job)
+        apply_dmig(m, dmig, None)
+        if m.mhh is None or m.khh is None:
+            raise DeckError("no modes: give --modes FILE (OP2, f06 or NASTRAN-95 .out), --op4 FILE, or DMIG "
+                            "mass and stiffness by name", file=job)
+    if md is not None and m.mhh is not None:  # DMIG or OP4 matrices with mode shapes: the matrices rule
+        write_modes = Modes(md.freq, md.genm, md.genk, md.phi, md.source, md.basis)
+        w = write_deck(m, None, out, sid=sid, shapes=write_modes)
+        return ImportResult(m, md, w)
     w = write_deck(m, md, out, sid=sid)
     return ImportResult(m, md, w)
 

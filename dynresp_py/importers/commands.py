@@ -29,16 +29,21 @@ def _floats(text: str | None, what: str) -> list[float] | None:
 @click.option("--op4", type=click.Path(dir_okay=False), default=None,
               help="OUTPUT4 file with MHH, KHH (BHH) for the structure")
 @click.option("--sid", type=int, default=None, help="the FLUTTER card to carry over (default the first)")
+@click.option("--k2gg", default=None, metavar="NAME", help="DMIG added to the stiffness (projected on the modes)")
+@click.option("--m2gg", default=None, metavar="NAME", help="DMIG added to the mass (projected on the modes)")
+@click.option("--b2gg", default=None, metavar="NAME", help="DMIG added to the damping (projected on the modes)")
 @click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="the deck to write (OUT.dat)")
 @quiet_option
 @guarded
-def nastran_cmd(job: str, modes: str | None, op4: str | None, sid: int | None, output: str, quiet: bool) -> None:
+def nastran_cmd(job: str, modes: str | None, op4: str | None, sid: int | None, k2gg: str | None,
+                m2gg: str | None, b2gg: str | None, output: str, quiet: bool) -> None:
     """Translate the Nastran job JOB (and its modes) into a deck that `dynresp flutter` runs."""
     from .api import import_nastran
 
     setup_logging(quiet)
     check_output_path(output, job, *(p for p in (modes, op4) if p))
-    res = import_nastran(job, output, modes=modes, op4=op4, sid=sid)
+    dmig = {k: v for k, v in (("K", k2gg), ("M", m2gg), ("B", b2gg)) if v}
+    res = import_nastran(job, output, modes=modes, op4=op4, sid=sid, dmig=dmig or None)
     if not quiet:
         click.echo(res.report())
 

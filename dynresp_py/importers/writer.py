@@ -112,8 +112,12 @@ def _beam_points(m: ImportedModel, sp: Spline, rows: dict[int, np.ndarray], next
     return out, next_id
 
 
-def write_deck(m: ImportedModel, modes: Modes | None, out: str, sid: int | None = None) -> Written:
-    """Write the deck of ``m`` (modes in basic components, or ``m.mhh``/``m.khh``) to ``out``."""
+def write_deck(m: ImportedModel, modes: Modes | None, out: str, sid: int | None = None,
+               shapes: Modes | None = None) -> Written:
+    """Write the deck of ``m`` (modes in basic components, or ``m.mhh``/``m.khh``) to ``out``.
+
+    ``shapes``: the mode shapes (basic) for the PHI rows when the structure comes from matrices.
+    """
     base = os.path.splitext(out)[0]
     stem = os.path.basename(base)
     res = Written([], 0)
@@ -162,7 +166,7 @@ def write_deck(m: ImportedModel, modes: Modes | None, out: str, sid: int | None 
         raise DeckError("no modes: give --modes (OP2, f06, printed .out) or --op4 with MHH and KHH", file=m.source)
     res.n_modes = n
     # --- aero ---------------------------------------------------------------------------
-    grids, rows = _needed_rows(m, modes)
+    grids, rows = _needed_rows(m, modes if modes is not None else shapes)
     next_id = 10 ** len(str(max(m.grids) if m.grids else 1)) * 10
     extra_sets: dict[int, list[int]] = {}
     extra_pts: list[tuple[int, np.ndarray, np.ndarray]] = []
@@ -249,7 +253,7 @@ def write_deck(m: ImportedModel, modes: Modes | None, out: str, sid: int | None 
         D.append(f"FLFACT,{case.sid}," + ",".join(num(v) for v in vv))
         res.cards.update({"AERO": 1, "FLUTTER": 1, "FLFACT": 1})
     else:
-        v = m.velocity or 1.0
+        v = abs(case.velocity[0]) if case and case.velocity else (m.velocity or 1.0)
         rho = case.density[0] if case else m.rhoref
         D.append(f"AERO,0,{num(v)},{num(rho)},{num(refc)},{num(mach if mach < 1 else 0.0)}")
         res.cards["AERO"] += 1
