@@ -90,6 +90,15 @@ declare(CardSpec(
 ))
 
 declare(CardSpec(
+    "PAERO1", "Nastran's CAERO1 property (the bodies interfering with the panels). Accepted so that a "
+              "Nastran aero model pastes in, and ignored: every box interacts with every other, and bodies "
+              "are not modelled.",
+    fields=(Field("PID", "int", doc="property id (CAERO1 PID)", check=positive),),
+    repeat=Repeat((Field("B", "int", doc="CAERO2 body id (ignored)", check=nonnegative),), min_groups=0),
+    key=("PID",), group="dlm", example="PAERO1,1001",
+))
+
+declare(CardSpec(
     "AEFACT", "A list of real numbers: for CAERO1 LSPAN / LCHORD, the division points of the boxes as "
               "fractions of the span (side 1-2 to side 4-3) or of the chord, from 0.0 to 1.0, increasing.",
     fields=(Field("SID", "int", doc="list id", check=positive),),
