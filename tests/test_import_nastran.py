@@ -321,3 +321,34 @@ def test_flutter_summary_reader() -> None:
     assert t.mach == 0.45 and t.density_ratio == 0.967
     assert t.velocity[3] == 5980.0 and t.damping[3] == pytest.approx(-1.4726860e-02)
     assert math.isclose(t.frequency[4], 1.3591321e02)
+
+
+# --- DMIG -------------------------------------------------------------------------------------------
+
+DMIG_JOB = """BEGIN BULK
+DMIG,MHH,0,6,1
+DMIG,MHH,1,0,,1,0,2.0
+DMIG,MHH,2,0,,1,0,0.5,,2,0,3.0
+DMIG,KHH,0,6,1
+DMIG,KHH,1,0,,1,0,400.0
+DMIG,KHH,2,0,,2,0,900.0
+ENDDATA
+"""
+
+
+def test_dmig_generalized_matrices_by_name(tmp_path: Path) -> None:
+    """Symmetric DMIG (one triangle given) as the generalized mass and stiffness: the deck's GM / GK
+    are the full symmetric matrices."""
+    from dynresp_py.deck.deck import load_deck
+    from dynresp_py.model.structure import build_structure
+
+    job = tmp_path / "g.bdf"
+    job.write_text(DMIG_JOB)
+    out = tmp_path / "g.dat"
+    r = run("nastran", job, "--m2gg", "MHH", "--k2gg", "KHH", "-o", out)
+    assert r.exit_code == 0, r.output
+    st = build_structure(load_deck(out))
+    np.testing.assert_allclose(st.GM, [[2.0, 0.5], [0.5, 3.0]], rtol=1e-15)
+    np.testing.assert_allclose(st.GK, [[400.0, 0.0], [0.0, 900.0]], rtol=1e-14)
+    r = run("nastran", job, "--m2gg", "MXX", "--k2gg", "KHH", "-o", out)
+    assert r.exit_code == 2 and "no DMIG named MXX (have: KHH, MHH)" in r.output
