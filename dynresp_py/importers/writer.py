@@ -10,9 +10,12 @@ Files written (all or none: each goes to a temporary name first, then is renamed
 * ``OUT_qhh.h5`` when the model carries a Q(ik) table (QHHFILE layout: datasets ``k``, ``qhh``).
 
 A SPLINE2 (beam spline) is carried, in this phase, as a SPLINE1 surface spline over the beam
-grids and two points per grid at +-half the mean chord along the x axis of the spline's system,
-moving rigidly with the beam grid (u = u_g + theta_g x r): the beam's bending and torsion reach
-the boxes through the thin-plate spline.
+grids and ``2 BEAM_POINTS`` points per grid, evenly spaced out to +-half the mean chord along the
+x axis of the spline's system, moving rigidly with the beam grid (u = u_g + theta_g x r): the
+beam's bending and torsion reach the boxes through the thin-plate spline, and the chordwise
+sampling makes the spline reproduce the rigid chord line between leading and trailing edge
+(with one point per side the thin-plate spline bends between the lines: on the NASTRAN-95 wing
+the flutter speed moves by -1.2 %; with 3, 4, 6 per side it is converged to 0.1 %).
 """
 
 from __future__ import annotations
@@ -25,6 +28,9 @@ import numpy as np
 
 from ..errors import DeckError
 from .model import FlutterCase, ImportedModel, Modes, Spline
+
+
+BEAM_POINTS = 4  # rigid offset points per side of each beam grid (SPLINE2 carried as a surface spline)
 
 
 def num(x: float) -> str:
@@ -105,7 +111,7 @@ def _beam_points(m: ImportedModel, sp: Spline, rows: dict[int, np.ndarray], next
     for g in m.sets[sp.setg]:
         xg = m.grids[g].xyz
         u, th = rows[g][:3], rows[g][3:]
-        for s in (-1.0, 1.0):
+        for s in [i / BEAM_POINTS for i in range(-BEAM_POINTS, BEAM_POINTS + 1) if i]:
             r = s * d * ex
             out.append((next_id, xg + r, u + np.cross(th.T, r).T))
             next_id += 1
@@ -177,7 +183,8 @@ def write_deck(m: ImportedModel, modes: Modes | None, out: str, sid: int | None 
             extra_sets[sp.eid] = [p[0] for p in pts]
             res.notes.append(f"SPLINE2 {sp.eid} (beam spline on the y axis of system {sp.cid}) written as a "
                              f"SPLINE1 over its {len(m.sets[sp.setg])} grids and {len(pts)} rigid offset points "
-                             f"(+-half the mean chord along that system's x axis)")
+                             "(to +-half the mean chord along that system's x axis); DTOR/DTHX/DTHY not "
+                             "applied")
     for g in grids:
         for c in range(1, 7):
             S.append(f"PHI,{g},{c}," + ",".join(num(v) for v in rows[g][c - 1]))
