@@ -29,7 +29,6 @@ import numpy as np
 from ..errors import DeckError
 from .model import FlutterCase, ImportedModel, Modes, Spline
 
-
 BEAM_POINTS = 4  # rigid offset points per side of each beam grid (SPLINE2 carried as a surface spline)
 
 
