@@ -370,3 +370,50 @@ def test_dmig_generalized_matrices_by_name(tmp_path: Path) -> None:
     np.testing.assert_allclose(st.GK, [[400.0, 0.0], [0.0, 900.0]], rtol=1e-14)
     r = run("nastran", job, "--m2gg", "MXX", "--k2gg", "KHH", "-o", out)
     assert r.exit_code == 2 and "no DMIG named MXX (have: KHH, MHH)" in r.output
+
+
+def test_plate_eigenvalue_table_f06_vs_op2() -> None:
+    """The two readers on the same job: the f06's REAL EIGENVALUES table (7 printed digits) and the
+    OP2's LAMA agree to print precision (the f06 prints no eigenvectors for this job)."""
+    need(PLATE)
+    from dynresp_py.importers.f06 import read_f06_eigenvalues
+    from dynresp_py.importers.op2 import read_op2_modes
+
+    md = read_op2_modes(PLATE / "0012_flutter.op2")
+    lines = (PLATE / "0012_flutter.f06").read_text(encoding="latin-1").splitlines()
+    eig = read_f06_eigenvalues("f06", lines)
+    assert sorted(eig) == [1, 2]
+    for i in (1, 2):
+        f, gm, gk, _ = eig[i]
+        assert f == pytest.approx(md.freq[i - 1], rel=5e-7)
+        assert gm == pytest.approx(md.genm[i - 1], rel=5e-7)
+        assert gk == pytest.approx(md.genk[i - 1], rel=5e-7)
+
+
+def test_plate_deck_runs_flutter(plate) -> None:  # noqa: ANN001
+    """`dynresp flutter OUT.dat` takes the written deck as it is (PK over the PKNL velocities)."""
+    from dynresp_py.solvers.flutter import flutter
+
+    out, _ = plate
+    res = flutter(str(out))
+    assert res.velocity.size == 54 and res.damping.shape == (54, 2)
+    assert np.all(np.isfinite(res.damping))
+
+
+def test_op2_without_pyyeti_says_how_to_install(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import builtins
+
+    real = builtins.__import__
+
+    def fake(name, *a, **k):  # noqa: ANN001, ANN002, ANN003, ANN202
+        if name.startswith("pyyeti"):
+            raise ImportError("no pyyeti")
+        return real(name, *a, **k)
+
+    monkeypatch.setattr(builtins, "__import__", fake)
+    p = tmp_path / "job.bdf"
+    p.write_text("BEGIN BULK\nGRID,1,,0.,0.,0.\nENDDATA\n")
+    op2 = tmp_path / "m.op2"
+    op2.write_bytes(b"\x04\x00\x00\x00")
+    r = run("nastran", p, "--modes", op2, "-o", tmp_path / "o.dat")
+    assert r.exit_code == 2 and "pip install 'dynresp-py[nastran]'" in r.output
