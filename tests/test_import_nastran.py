@@ -158,6 +158,11 @@ def test_n95_grids_and_modes_to_basic() -> None:
     x /= np.linalg.norm(x)
     y = np.cross([0.0, 0.0, 1.0], x)  # the system's y axis in basic
     np.testing.assert_allclose(m.grids[11].xyz, 5.72 * y, rtol=0, atol=1e-12)
+    # CAERO1 CP = 1: its points are given in system 1, the chords stay streamwise
+    (pan,) = m.panels
+    np.testing.assert_allclose(pan.p1, -1.0 * x - 0.26795 * y, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(pan.p4, -1.0 * x + 5.45205 * y, rtol=0, atol=1e-12)
+    assert pan.x12 == pan.x43 == 2.0706
     for g in (2, 6, 11):
         r1, r2 = cd.phi[(g, 4)][:3], cd.phi[(g, 5)][:3]
         np.testing.assert_allclose(md.phi[(g, 4)], r1 * x[0] + r2 * y[0], rtol=0, atol=1e-15)
@@ -417,3 +422,58 @@ def test_op2_without_pyyeti_says_how_to_install(tmp_path: Path, monkeypatch: pyt
     op2.write_bytes(b"\x04\x00\x00\x00")
     r = run("nastran", p, "--modes", op2, "-o", tmp_path / "o.dat")
     assert r.exit_code == 2 and "pip install 'dynresp-py[nastran]'" in r.output
+
+
+AERO_JOB = """ID small
+SOL 145
+CEND
+begin bulk
+AERO    0       100.    2.0     1.2
+FLUTTER 1       PK      11      12      13
+FLFACT  11      .5
+FLFACT  12      0.3
+FLFACT  13      50.     THRU    150.    5
+MKAERO2 0.3     0.0     0.3     0.2     0.3     0.5
+TABDMP1 7       G
+        0.0     0.02    100.0   0.04    ENDT
+CAERO1  100     1               4       2
+        0.0     0.0     0.0     2.0     0.0     4.0     0.0     2.0
+PAERO1  1
+GRID    1               0.5     0.0     0.0
+GRID    2               0.5     4.0     0.0
+GRID    3               1.5     0.0     0.0
+GRID    4               1.5     4.0     0.0
+SET1    5       1       THRU    4
+SPLINE1 9       100     100     107     5
+ENDDATA
+"""
+
+
+def test_small_job_flutter_cards_and_damping(tmp_path: Path) -> None:
+    """Densities as ratios to RHOREF, FLFACT THRU, MKAERO2 pairs, TABDMP1 g -> zeta = g / 2 at each
+    natural frequency (linear in frequency), AERO written in this project's order."""
+    from dynresp_py.deck.deck import load_deck
+    from dynresp_py.importers.model import Modes
+    from dynresp_py.importers.nastran import read_job
+    from dynresp_py.importers.writer import write_deck
+    from dynresp_py.model import build
+
+    job = tmp_path / "s.bdf"
+    job.write_text(AERO_JOB)
+    m = read_job(job)
+    phi = {(g, c): np.zeros(2) for g in (1, 2, 3, 4) for c in range(1, 7)}
+    for g, y in ((1, 0.0), (2, 4.0), (3, 0.0), (4, 4.0)):
+        phi[(g, 3)] = np.array([y / 4.0, (y / 4.0) * (1.0 if g in (3, 4) else -1.0)])
+    md = Modes(np.array([20.0, 60.0]), np.array([1.0, 2.0]), np.array([1.0 * (40 * np.pi) ** 2,
+                                                                        2.0 * (120 * np.pi) ** 2]), phi, "hand", "basic")
+    out = tmp_path / "s.dat"
+    write_deck(m, md, str(out))
+    deck = load_deck(out)
+    aero = deck.one("AERO")
+    assert (aero["V"], aero["RHO"], aero["REFC"], aero["MACH"]) == (50.0, 0.6, 2.0, 0.3)
+    assert [c["FREQ"] for c in deck.all("MODE")] == [20.0, 60.0]
+    np.testing.assert_allclose([c["ZETA"] for c in deck.all("MODE")], [0.024 / 2, 0.032 / 2], rtol=1e-14)
+    mk = deck.all("MKAERO1")
+    assert [mk[0][f"K{i}"] for i in (1, 2, 3)] == [0.0, 0.2, 0.5]
+    mdl = build(deck)
+    assert mdl.structure.n == 2 and mdl.aero is not None
