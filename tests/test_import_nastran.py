@@ -464,8 +464,8 @@ def test_small_job_flutter_cards_and_damping(tmp_path: Path) -> None:
     phi = {(g, c): np.zeros(2) for g in (1, 2, 3, 4) for c in range(1, 7)}
     for g, y in ((1, 0.0), (2, 4.0), (3, 0.0), (4, 4.0)):
         phi[(g, 3)] = np.array([y / 4.0, (y / 4.0) * (1.0 if g in (3, 4) else -1.0)])
-    md = Modes(np.array([20.0, 60.0]), np.array([1.0, 2.0]), np.array([1.0 * (40 * np.pi) ** 2,
-                                                                        2.0 * (120 * np.pi) ** 2]), phi, "hand", "basic")
+    genk = np.array([1.0 * (40 * np.pi) ** 2, 2.0 * (120 * np.pi) ** 2])
+    md = Modes(np.array([20.0, 60.0]), np.array([1.0, 2.0]), genk, phi, "hand", "basic")
     out = tmp_path / "s.dat"
     write_deck(m, md, str(out))
     deck = load_deck(out)
