@@ -34,10 +34,22 @@ class ImportResult:
             lines.append(f"no equivalent here: {u}")
         for nte in (*m.notes, *w.notes):
             lines.append(f"note      {nte}")
-        lines.append(f"units     {m.units}")
+        lines.append(f"units     {m.units}{_unit_hint(self.written)}")
         for p in w.paths:
             lines.append(f"written   {p}")
         return "\n".join(lines)
+
+
+def _unit_hint(w: Written) -> str:
+    """A hint at the unit system from the flutter density's magnitude (nothing is converted)."""
+    if w.flutter is None or not w.flutter.density:
+        return ""
+    rho = w.flutter.density[0]
+    for lo, hi, what in ((1e-3, 3.0, "kg/m^3 (SI: m, kg, s)"), (1e-4, 1e-2, "slug/ft^3 (ft, slug, s)"),
+                         (1e-9, 1e-6, "lbf s^2/in^4 (in, lbf, s)"), (1e-13, 1e-11, "t/mm^3 (mm, t, s)")):
+        if lo <= rho <= hi:
+            return f"; density {rho:.6g} looks like {what}"
+    return f"; density {rho:.6g}: check the units"
 
 
 def read_modes(path: str) -> Modes:

@@ -257,6 +257,11 @@ def write_deck(m: ImportedModel, modes: Modes | None, out: str, sid: int | None 
         D.append(f"FLUTTER,{case.sid},PK,{case.sid}" + (f",{case.nvalue}" if case.nvalue else ""))
         vv = _dedup(vels) if case.method.startswith("PKNL") else vels
         D.append(f"FLFACT,{case.sid}," + ",".join(num(v) for v in vv))
+        if case.method.startswith("PKNL"):
+            D.append(f"$ Nastran FLUTTER {case.sid} PKNL: {len(case.density)} matched points as the job gives them "
+                     "(densities absolute, Mach numbers, velocities):")
+            for what, vals in (("DENSITY", case.density), ("MACH", case.mach), ("VELOCITY", case.velocity)):
+                D.append(f"$ {what}: " + ",".join(num(v) for v in vals))
         res.cards.update({"AERO": 1, "FLUTTER": 1, "FLFACT": 1})
     else:
         v = abs(case.velocity[0]) if case and case.velocity else (m.velocity or 1.0)
