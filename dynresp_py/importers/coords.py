@@ -135,7 +135,6 @@ def resolve(cards: list[RawCard], grid_cards: dict[int, RawCard], grdset_cp: int
 
     for cid, (_, c, base) in list(pending.items()):
         get(cid, F(c), base)
-    resolve.grid_pos = grid_pos  # type: ignore[attr-defined]
     return systems
 
 

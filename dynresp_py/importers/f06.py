@@ -63,7 +63,7 @@ def read_f06_eigenvalues(path: str, lines: list[str]) -> dict[int, tuple[float, 
     return out
 
 
-def read_f06_modes(path: str | os.PathLike, subcase_first: bool = True) -> Modes:
+def read_f06_modes(path: str | os.PathLike) -> Modes:
     """The real modes printed in ``path`` (f06 or NASTRAN-95 ``.out``), components in CD.
 
     Only modes with a printed eigenvector are returned, in mode order. Raises DeckError when

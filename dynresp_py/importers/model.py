@@ -116,6 +116,7 @@ class FlutterCase:
     nvalue: int | None = None
     file: str = ""
     line: int = 0
+    extra: dict[str, Any] = field(default_factory=dict)  # format-specific (ZAERO: SYM, k list, TABDAMP)
 
 
 @dataclass
@@ -156,3 +157,4 @@ class ImportedModel:
     systems: dict[int, Any] = field(default_factory=dict)
     flfact: dict[int, list[float]] = field(default_factory=dict)
     dmig: list[Any] = field(default_factory=list)
+    extra: dict[str, Any] = field(default_factory=dict)  # format-specific (ZAERO: units, MKAEROZ, TABDMP1)

@@ -126,7 +126,7 @@ def read_zaero(path: str) -> ImportedModel:
         m.symxz = 1 if (f.word(3) or "NO") == "YES" else 0
         mu, lu = f.word(5, "NONE"), f.word(6, "NONE")
         m.units = f"mass {mu}, length {lu} (AEROZ FMMUNIT/FMLUNIT), seconds; nothing converted"
-        m.zaero_units = (mu, lu)  # type: ignore[attr-defined]
+        m.extra["units"] = (mu, lu)
         m.refc, m.refb, m.refs = f.real(7, None), f.real(8, None), f.real(9, None)
         m.converted["AEROZ"] += 1
     labels: dict[str, tuple[int, int]] = {}
@@ -232,19 +232,19 @@ def read_zaero(path: str) -> ImportedModel:
         mach, ks, meth = mk[idmk]
         vel = fc.reals_from(10)
         case = FlutterCase(setid, "PK", [fc.real(4)], [mach], vel, file=c.file, line=c.line)
-        case.sym = sym  # type: ignore[attr-defined]
-        case.ks = ks  # type: ignore[attr-defined]
-        case.zmethod = meth  # type: ignore[attr-defined]
-        case.tabdamp = f.int(6, 0)  # type: ignore[attr-defined]
+        case.extra["sym"] = sym
+        case.extra["ks"] = ks
+        case.extra["method"] = meth
+        case.extra["tabdamp"] = f.int(6, 0)
         m.flutter.append(case)
         fu = (fc.word(5, "NONE"), fc.word(6, "NONE"))
-        if fu != getattr(m, "zaero_units", fu):
+        if fu != m.extra.get("units", fu):
             m.notes.append(f"FIXMDEN {fx}: density in {fc.word(5)}/{fc.word(6)}; the modes' units are "
                            f"{m.units}")
         m.converted["FLUTTER"] += 1
         m.converted["FIXMDEN"] += 1
-    m.zaero_mkaero = mk  # type: ignore[attr-defined]
-    m.zaero_tabdmp = tab  # type: ignore[attr-defined]
+    m.extra["mkaeroz"] = mk
+    m.extra["tabdmp1"] = tab
     return m
 
 
@@ -286,19 +286,20 @@ def import_zaero(job: str, out: str, modes: str | None = None, subcase: int | No
     case = next((c for c in m.flutter if sid is None or c.sid == sid), None)
     if case is not None:
         mach = case.mach[0]
-        m.mkaero = [([mach], list(case.ks))]  # type: ignore[attr-defined]
-        tabs = m.zaero_tabdmp  # type: ignore[attr-defined]
-        if case.tabdamp:  # type: ignore[attr-defined]
-            if case.tabdamp not in tabs:  # type: ignore[attr-defined]
-                raise DeckError(f"FLUTTER {case.sid} TABDAMP {case.tabdamp}: no TABDMP1 with that id",  # type: ignore[attr-defined]
+        m.mkaero = [([mach], list(case.extra["ks"]))]
+        tabs = m.extra["tabdmp1"]
+        tabdamp = case.extra["tabdamp"]
+        if tabdamp:
+            if tabdamp not in tabs:
+                raise DeckError(f"FLUTTER {case.sid} TABDAMP {tabdamp}: no TABDMP1 with that id",
                                 file=case.file, line=case.line, card="FLUTTER", field="TABDAMP")
-            m.damping = tabs[case.tabdamp]  # type: ignore[attr-defined]
-        symm = {"SYM": 1, "ANTI": -1, "ASYM": 0}.get(case.sym, m.symxz)  # type: ignore[attr-defined]
+            m.damping = tabs[tabdamp]
+        symm = {"SYM": 1, "ANTI": -1, "ASYM": 0}.get(case.extra["sym"], m.symxz)
         if m.symxz or symm != 1:
             m.symxz = symm
         if mach >= 1.0:
             m.unsupported.append(f"MKAEROZ Mach {mach} (supersonic ZONA7): the doublet lattice here is subsonic")
-        if case.zmethod:  # type: ignore[attr-defined]
-            m.unsupported.append(f"MKAEROZ METHOD {case.zmethod} (ZONA7U thickness effects)")  # type: ignore[attr-defined]
+        if case.extra["method"]:
+            m.unsupported.append(f"MKAEROZ METHOD {case.extra['method']} (ZONA7U thickness effects)")
     w = write_deck(m, md, out, sid=case.sid if case else None)
     return ImportResult(m, md, w)
