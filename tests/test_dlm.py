@@ -466,8 +466,6 @@ def test_deck_errors_name_the_card(edit: tuple[str, str], match: str) -> None:
 def test_card_field_errors() -> None:
     with pytest.raises(DeckError, match="CP"):
         loads_deck("GRID,1,2,0.0,0.0,0.0")
-    with pytest.raises(DeckError, match="subsonic"):
-        loads_deck("MKAERO1,1.2\n,0.1")
     with pytest.raises(DeckError, match="THRU"):
         loads_deck("SET1,1,THRU,5")
     with pytest.raises(DeckError, match="X12"):

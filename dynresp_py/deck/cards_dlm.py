@@ -20,14 +20,6 @@ def _zero_only(what: str):
     return check
 
 
-def _subsonic(v: Any) -> str | None:
-    if v < 0:
-        return "must be >= 0"
-    if v >= 1.0:
-        return "must be < 1 (the doublet-lattice method is subsonic)"
-    return None
-
-
 def _symmetry(v: Any) -> str | None:
     return None if v in (-1, 0, 1) else "must be -1 (antisymmetric), 0 (none) or 1 (symmetric)"
 
@@ -180,7 +172,8 @@ declare(CardSpec(
     "MKAERO1", "Mach numbers (first line) and reduced frequencies k = omega REFC / (2 V) (continuation) at "
                "which the doublet-lattice Q(ik) is tabulated; several cards add. k = 0 is always added. "
                "The table is computed at AERO MACH when MKAERO1 lists it, else at MKAERO1's only Mach.",
-    fields=tuple(Field(f"M{i}", "real", default=None, doc=f"Mach number {i} (0 <= M < 1)", check=_subsonic)
+    fields=tuple(Field(f"M{i}", "real", default=None, doc=f"Mach number {i} (>= 0; the doublet lattice needs M < 1, "
+                 "PISTON above)", check=nonnegative)
                  for i in range(1, 9))
     + tuple(Field(f"K{i}", "real", default=None, doc=f"reduced frequency {i} (>= 0)", check=nonnegative,
                   pos=10 if i == 1 else None) for i in range(1, 9)),
@@ -203,4 +196,54 @@ declare(CardSpec(
         Field("SYMXY", "int", default=0, doc="ground effect about z = 0 (0 only)", check=_zero_only("SYMXY")),
     ),
     unique=True, group="dlm", example="AEROS,0,0,1.8288,12.192,22.30,1",
+))
+
+# --- supersonic piston theory ---------------------------------------------------------
+
+
+def _order(v: Any) -> str | None:
+    return None if v in (1, 3) else "must be 1 (first-order piston theory) or 3 (third order, Ashley-Zartarian)"
+
+
+def _gamma(v: Any) -> str | None:
+    return None if v > 1.0 else "must be > 1 (ratio of specific heats)"
+
+
+declare(CardSpec(
+    "PISTON", "Supersonic piston-theory aerodynamics (AERO MACH > 1) in place of the doublet lattice on the "
+              "CAERO1 boxes and/or of Theodorsen's theory on the STRIPTH strips. The lifting pressure on the "
+              "mean surface is local: dp = (4 q / M) F (w / V), w = dz/dt + V dz/dx the normal velocity; "
+              "ORDER 1: F = 1 (or M / sqrt(M^2 - 1) with MACHCORR YES); ORDER 3 (Ashley-Zartarian, with the "
+              "PTHICK half-thickness slope t'): F = F1 + (GAMMA + 1)/2 M t' + (GAMMA + 1)/4 M^2 t'^2. Q(ik) "
+              "is linear in ik, exact at every k.",
+    fields=(
+        Field("ORDER", "int", default=1, doc="1 (first order, flat plate) or 3 (third order with thickness)",
+              check=_order),
+        Field("MACHCORR", "choice", default="NO", choices=("NO", "YES"),
+              doc="YES: the linear term scaled by M / sqrt(M^2 - 1) (Ackeret's steady lift slope)"),
+        Field("GAMMA", "real", default=1.4, doc="ratio of specific heats (third order)", check=_gamma),
+        Field("ON", "choice", default="ALL", choices=("ALL", "CAERO1", "STRIPTH"),
+              doc="which aerodynamic elements piston theory replaces: ALL, CAERO1 only or STRIPTH only"),
+    ),
+    unique=True, group="dlm", example="PISTON,3,NO,1.4",
+))
+
+
+declare(CardSpec(
+    "PTHICK", "Half-thickness distribution of a CAERO1 surface (or of a STRIPTH strip, KIND STRIPTH) for "
+              "third-order piston theory, in ZAERO's PAFOIL7 layout: AEFACT XID lists chordwise stations in "
+              "percent of the local chord (0 .. 100, increasing), AEFACT THR the half-thickness at side 1-2 "
+              "in percent of the local chord at those stations, THT at side 4-3 (default THR); linear "
+              "between stations and along the span. A symmetric section (camber is not modelled).",
+    fields=(
+        Field("ID", "int", doc="the CAERO1 EID (or the STRIPTH SID with KIND STRIPTH)", check=positive),
+        Field("XID", "int", doc="AEFACT of the chordwise stations, percent chord", check=positive),
+        Field("THR", "int", doc="AEFACT of the half-thickness at side 1-2 (root), percent chord",
+              check=positive),
+        Field("THT", "int", default=None, doc="AEFACT of the half-thickness at side 4-3 (tip), percent "
+              "chord (default THR)", check=positive),
+        Field("KIND", "choice", default="CAERO1", choices=("CAERO1", "STRIPTH"),
+              doc="what ID names: a CAERO1 surface or a STRIPTH strip"),
+    ),
+    key=("ID",), group="dlm", example="PTHICK,1001,10,11",
 ))

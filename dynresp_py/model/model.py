@@ -75,7 +75,8 @@ class Model:
 
 
 def _aero(deck: Deck, st: Structure) -> Any | None:
-    """The aerodynamic model of the deck: a table (QHHFILE / QHH), strips (STRIPTH), DLM (CAERO1), or sums."""
+    """The aerodynamic model of the deck: a table (QHHFILE / QHH), strips (STRIPTH), DLM (CAERO1), or sums;
+    PISTON puts supersonic piston theory on the strips and/or the CAERO1 boxes."""
     from ..aero.qtable import TabulatedAero
 
     parts: list[Any] = []
@@ -96,14 +97,21 @@ def _aero(deck: Deck, st: Structure) -> Any | None:
             check_mode_fields(c, st.n, "I", "J")
             q[kpos[c["K"]], c["I"] - 1, c["J"] - 1] = c["RE"] + 1j * c["IM"]
         parts.append(TabulatedAero(np.array(ks), q, source="(QHH cards)"))
+    from ..aero import piston
+
     if deck.all("STRIPTH"):
         from ..aero.theodorsen import strip_aero_from_deck
 
-        parts.append(strip_aero_from_deck(deck, st))
+        parts.append(piston.strip_aero_from_deck(deck, st) if piston.uses(deck, "STRIPTH")
+                     else strip_aero_from_deck(deck, st))
     if deck.all("CAERO1"):
         from ..aero.dlm import aero_from_deck
 
-        parts.append(aero_from_deck(deck, st))
+        if piston.uses(deck, "CAERO1"):
+            parts.append(piston.box_aero_from_deck(deck, st))
+        else:
+            piston.refuse_supersonic_dlm(deck)
+            parts.append(aero_from_deck(deck, st))
     if not parts:
         return None
     if len(parts) == 1:
