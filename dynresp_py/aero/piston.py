@@ -256,12 +256,13 @@ def _thicknesses(deck: Any, kind: str, known: set[int], order: int, warns: list[
             continue
         if c["ID"] not in known:
             raise c.error("ID", f"{kind} {c['ID']} does not exist")
+        t = thickness_from_card(deck, c)
         if order == 1:
             msg = "PTHICK thickness is ignored by first-order piston theory (PISTON ORDER 1)"
             if msg not in warns:
                 warns.append(msg)
             continue
-        out[c["ID"]] = thickness_from_card(deck, c)
+        out[c["ID"]] = t
     return out
 
 
