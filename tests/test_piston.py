@@ -284,3 +284,32 @@ def test_deck_files_exist_and_parse() -> None:
         d = load_deck(str(DECKS / name))
         assert d.one("PISTON") is not None
     assert os.path.exists(DECKS / "piston_model.inc")
+
+
+def test_flap_strip_closed_form() -> None:
+    """A trailing-edge flap (hinge c b) at a steady unit deflection: lift (4/M) b (1 - c) on the flap,
+    hinge moment -(4/M) b^2 (1 - c)^2 / 2, pitch moment -(4/M) [(b - ab)^2 - (cb - ab)^2] / 2."""
+    from dynresp_py.aero.piston import strip_matrices
+
+    b, a, c, mach = 0.07, -0.2, 0.5, 2.5
+    A0, A1 = strip_matrices(b, a, 1.0, mach, hinge=c)
+    k4 = 4.0 / mach
+    assert A0[0, 2] == pytest.approx(-k4 * b * (1 - c), rel=1e-12)
+    assert A0[2, 2] == pytest.approx(-k4 * b * b * (1 - c) ** 2 / 2, rel=1e-12)
+    assert A0[1, 2] == pytest.approx(-k4 * ((b - a * b) ** 2 - (c * b - a * b) ** 2) / 2, rel=1e-12)
+    # flap damping: -(4/M)(1/b) int_{cb}^{b} (x - cb)^2 dx;  the 2-DOF block is the flat plate's
+    assert A1[2, 2] == pytest.approx(-k4 * (b - c * b) ** 3 / 3 / b, rel=1e-12)
+    B0, B1 = strip_matrices(b, a, 1.0, mach)
+    np.testing.assert_allclose(A0[:2, :2], B0, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(A1[:2, :2], B1, rtol=1e-12, atol=1e-15)
+
+
+def test_section_deck_strip_forces_equal_the_written_out_ones() -> None:
+    """The deck's Q(ik) = Q0 + ik Q1 against the physical forces of section_forces: q Q0 = K_aero and
+    q REFC/(2V) Q1 = C_aero (k = omega REFC / (2 V))."""
+    m = build(load_deck(str(DECKS / "flutter_piston.dat")))
+    V, q, refc = m.velocity, m.q, m.refc
+    Q = m.aero.q_matrix(np.array([0.0, 1.0]))
+    K, C = section_forces(V)
+    np.testing.assert_allclose(q * Q[0].real, K, rtol=1e-12, atol=1e-9 * abs(K).max())
+    np.testing.assert_allclose(q * refc / (2 * V) * (Q[1] - Q[0]).imag, C, rtol=1e-12, atol=1e-9 * abs(C).max())
