@@ -313,3 +313,21 @@ def test_section_deck_strip_forces_equal_the_written_out_ones() -> None:
     K, C = section_forces(V)
     np.testing.assert_allclose(q * Q[0].real, K, rtol=1e-12, atol=1e-9 * abs(K).max())
     np.testing.assert_allclose(q * refc / (2 * V) * (Q[1] - Q[0]).imag, C, rtol=1e-12, atol=1e-9 * abs(C).max())
+
+
+@pytest.mark.parametrize("command", ["flutter", "aero"])
+def test_cli_refuses_the_doublet_lattice_above_mach_1(tmp_path: Path, command: str) -> None:
+    """Exit status 2, one message naming the file, the AERO line and field, no traceback, no output."""
+    from click.testing import CliRunner
+
+    from dynresp_py.cli import main
+
+    deck = tmp_path / "wing.dat"
+    deck.write_text(wing_deck(2.0, "") + "FLUTTER,1,PK,10\nFLFACT,10,100.0,200.0\n")
+    line = 1 + wing_deck(2.0, "").splitlines().index("AERO,0,50.0,1.2,1.0,2.0")
+    out = tmp_path / "out.h5"
+    res = CliRunner().invoke(main, [command, str(deck), "-o", str(out)])
+    assert res.exit_code == 2, res.output
+    msg = res.output
+    assert "Traceback" not in msg and "wing.dat" in msg and f":{line}" in msg and "MACH" in msg
+    assert "PISTON" in msg and not out.exists()

@@ -29,8 +29,10 @@ def aero_cmd(deck: str, output: str | None, no_cache: bool, sets: tuple[str, ...
     from ..deck.deck import load_deck, parse_set_options
     from ..model.structure import build_structure
     from .dlm_aero import table_attrs, table_from_deck, write_table
+    from .piston import refuse_supersonic_dlm
 
     d = load_deck(deck, overrides=parse_set_options(sets))
+    refuse_supersonic_dlm(d)
     st = build_structure(d)
     out = output or os.path.splitext(deck)[0] + "_qhh.h5"
     t0 = time.perf_counter()
