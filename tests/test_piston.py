@@ -331,3 +331,20 @@ def test_cli_refuses_the_doublet_lattice_above_mach_1(tmp_path: Path, command: s
     msg = res.output
     assert "Traceback" not in msg and "wing.dat" in msg and f":{line}" in msg and "MACH" in msg
     assert "PISTON" in msg and not out.exists()
+
+
+def test_strip_thickness_through_the_deck_matches_the_double_wedge() -> None:
+    """PTHICK ... KIND STRIPTH on the section's strip, PISTON ORDER 3 at Mach 3: the lift and moment
+    per unit alpha of the deck's Q0 against the double-wedge closed form (a = +0.2, b = 0.5)."""
+    mach, tmax = 3.0, 0.02
+    text = (DECKS / "flutter_piston.dat").read_text()
+    text = text.replace("AERO, 0, 600.0, 0.04, 1.0, 2.0", f"AERO, 0, 600.0, 0.04, 1.0, {mach}")
+    text = text.replace("PISTON, 1\n", "PISTON, 3\n" + THICK.format(t=100 * tmax)
+                        + "PTHICK, 1, 30, 31, , STRIPTH\n")
+    q0 = build(loads_deck(text)).aero.q_matrix(np.array([0.0]))[0].real
+    ff, fa = wedge_factors(mach, tmax / 0.5)
+    c = 4.0 / mach
+    lift = c * B * (ff + fa)
+    mom = -c * (ff * (-B * B / 2 - A_EA * B * B) + fa * (B * B / 2 - A_EA * B * B))
+    assert q0[0, 1] == pytest.approx(-lift, rel=1e-12)
+    assert q0[1, 1] == pytest.approx(mom, rel=1e-12)
