@@ -148,9 +148,11 @@ def _matrices(structure_or_matrices: Any) -> tuple[np.ndarray, np.ndarray, np.nd
         C = s[2] if len(s) > 2 else None
     else:
         M, K, C = s.GM, s.GK, getattr(s, "GC", None)
-    M = np.atleast_2d(np.asarray(M, dtype=float))
-    K = np.atleast_2d(np.asarray(K, dtype=float))
-    C = np.zeros_like(M) if C is None else np.atleast_2d(np.asarray(C, dtype=float))
+    # complex matrices are kept (a describing function's complex stiffness, PK/G methods)
+    dt = complex if any(np.iscomplexobj(a) for a in (M, K, C) if a is not None) else float
+    M = np.atleast_2d(np.asarray(M, dtype=dt))
+    K = np.atleast_2d(np.asarray(K, dtype=dt))
+    C = np.zeros_like(M) if C is None else np.atleast_2d(np.asarray(C, dtype=dt))
     n = M.shape[0]
     if M.shape != (n, n) or K.shape != (n, n) or C.shape != (n, n):
         raise ValueError("GM, GK and GC must be square and of the same size")
@@ -337,7 +339,7 @@ class _Solver:
         """References from the in-vacuo structure (roots ordered by frequency)."""
         prob = self.prob
         n = prob.n
-        Z = np.zeros((2 * n, 2 * n))
+        Z = np.zeros((2 * n, 2 * n), dtype=prob.K.dtype)
         Z[:n, n:] = np.eye(n)
         Z[n:, :n] = -prob.Minv @ prob.K
         Z[n:, n:] = -prob.Minv @ prob.C
