@@ -310,6 +310,8 @@ def hb_map(model: Any, amplitudes: Sequence[float] | np.ndarray | None, velociti
     for i in range(len(A)):
         Mfb, Cfb, Kfb = loop.feedback(G[:, i])
         mats = (st.GM - Mfb, st.GK - Kfb, st.GC - Cfb)
+        if not any(np.any(m.imag) for m in mats):    # a real gain: the (faster) real eigenproblems
+            mats = (mats[0].real, mats[1].real, mats[2].real)
         if method == "continuation" and i > 0 and np.isfinite(V[i - 1]):
             V[i], f[i] = _newton_crossing(mats, model, V[i - 1], f[i - 1], (Vs[0], Vs[-1]))
             if np.isfinite(V[i]):
