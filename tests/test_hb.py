@@ -192,3 +192,30 @@ def test_cli_no_nonlinear_element(tmp_path) -> None:
     r = CliRunner().invoke(hb_cmd, [deck, "-o", str(tmp_path / "x.h5")])
     assert r.exit_code == 2, r.output
     assert "no nonlinear element" in r.output
+
+
+def test_userfun_deck_equals_slider_deck(tmp_path) -> None:
+    """The USERFUN closure (the bilinear example, through its evaluate/commit protocol) gives the
+    V(A) of the equivalent SLIDER deck, to the USERFUN cycle's quadrature error (~1e-7 in N)."""
+    from dynresp_py.hb_command import hb_cmd
+
+    src = os.path.join(SECTION, "userfun_example", "section_bilinear.dat")
+    k_el, a_y, k_post = 4557.922672004, 0.02617993877991, 2278.961336002
+    ks = k_el - k_post
+    text = open(src).read()
+    old = f"USERFUN, MEL, TH, bilinear:Bilinear, {k_el}, {a_y}, {k_post}"
+    assert old in text
+    slider = tmp_path / "slider.dat"
+    slider.write_text(text.replace(old, f"SLIDER, MEL, TH, {ks!r}, {ks * a_y!r}, {k_post!r}, 1e12")
+                      .replace("QHHFILE, ../qhh_jones.h5", f"QHHFILE, {os.path.join(SECTION, 'qhh_jones.h5')}"))
+    amps = [0.04, 0.07, 0.12]
+    Vs = np.linspace(30.0, 100.0, 36)
+    ru = hb(src, amplitudes=amps, velocities=Vs)
+    rs = hb(str(slider), amplitudes=amps, velocities=Vs)
+    assert np.all(ru.gain.imag > 0)
+    np.testing.assert_allclose(ru.gain, rs.gain, rtol=1e-6)
+    np.testing.assert_allclose(ru.velocity, rs.velocity, rtol=1e-6)
+    # a USERFUN has no breakpoints: the command asks for --amplitudes
+    r = CliRunner().invoke(hb_cmd, [src, "--velocities", "30:100:36", "-o", str(tmp_path / "u.h5")])
+    assert r.exit_code == 2, r.output
+    assert "--amplitudes" in r.output and "USERFUN" in r.output
