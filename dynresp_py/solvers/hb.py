@@ -55,7 +55,8 @@ class QuasiLinearLoop:
     ``elements``: the nonlinear nodes (all driven by ``signal``); ``bias``: the static value of
     ``signal`` (0 without PRELOAD); ``base``: (M_fb, C_fb, K_fb) of the linear paths, (n, n)
     each; ``per_element``: the same per unit gain of each element. The generalized force of
-    the loop is ``-(M_fb xi'' + C_fb xi' + K_fb xi)`` moved to the left... see :meth:`matrices`.
+    the loop is ``M_fb xi'' + C_fb xi' + K_fb xi`` (:meth:`feedback`); the quasi-linear system's
+    matrices are ``GM - M_fb``, ``GC - C_fb``, ``GK - K_fb``.
     """
 
     elements: list[Any]
