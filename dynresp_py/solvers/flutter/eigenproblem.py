@@ -26,9 +26,11 @@ def system_matrices(structure_or_matrices: Any) -> tuple[np.ndarray, np.ndarray,
         C = s[2] if len(s) > 2 else None
     else:
         M, K, C = s.GM, s.GK, getattr(s, "GC", None)
-    M = np.atleast_2d(np.asarray(M, dtype=float))
-    K = np.atleast_2d(np.asarray(K, dtype=float))
-    C = np.zeros_like(M) if C is None else np.atleast_2d(np.asarray(C, dtype=float))
+    # complex matrices are kept (a describing function's complex stiffness)
+    dt = complex if any(np.iscomplexobj(a) for a in (M, K, C) if a is not None) else float
+    M = np.atleast_2d(np.asarray(M, dtype=dt))
+    K = np.atleast_2d(np.asarray(K, dtype=dt))
+    C = np.zeros_like(M) if C is None else np.atleast_2d(np.asarray(C, dtype=dt))
     n = M.shape[0]
     if M.shape != (n, n) or K.shape != (n, n) or C.shape != (n, n):
         raise ValueError("GM, GK and GC must be square and of the same size")

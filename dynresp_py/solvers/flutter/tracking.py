@@ -64,7 +64,7 @@ class RootTracker:
         """References from the in-vacuo structure (roots ordered by frequency)."""
         prob = self.prob
         n = prob.n
-        Z = np.zeros((2 * n, 2 * n))
+        Z = np.zeros((2 * n, 2 * n), dtype=prob.K.dtype)
         Z[:n, n:] = np.eye(n)
         Z[n:, :n] = -prob.Minv @ prob.K
         Z[n:, n:] = -prob.Minv @ prob.C
