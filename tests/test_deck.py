@@ -139,8 +139,8 @@ def test_deck_md_examples_of_the_message_format() -> None:
     text = "MODE,1,2.0\nPHI,1,1,1.0\n$ comment\nDFORCE,1,1,1,10.0,OMCS,0.0,0.1\n"
     with pytest.raises(DeckError) as ei:
         loads_deck(text, filename="fin.dat")
-    assert str(ei.value) == ("fin.dat:4: DFORCE field 6 (TYPE): expected OMCOS, SINE, STEP or TABLE, "
-                             "got 'OMCS'")
+    assert str(ei.value) == ("fin.dat:4: DFORCE field 6 (TYPE): expected OMCOS, SINE, STEP, TABLE or "
+                             "RANDOM, got 'OMCS'")
     assert (ei.value.file, ei.value.line, ei.value.card, ei.value.field) == ("fin.dat", 4, "DFORCE",
                                                                               "field 6 (TYPE)")
 

@@ -157,10 +157,12 @@ declare(CardSpec(
         _id("SID", "force id"),
         _grid(), _comp(),
         Field("SCALE", "real", default=1.0, doc="amplitude (force or moment units)"),
-        Field("TYPE", "choice", doc="time function", choices=("OMCOS", "SINE", "STEP", "TABLE")),
+        Field("TYPE", "choice", doc="time function", choices=("OMCOS", "SINE", "STEP", "TABLE", "RANDOM")),
         Field("T1", "real", default=0.0, doc="start time, s"),
-        Field("T2", "real", default=0.0, doc="duration (OMCOS, SINE), s"),
-        Field("TID", "int", default=0, doc="TABLED1 id (TYPE TABLE)"),
+        Field("T2", "real", default=0.0, doc="duration (OMCOS, SINE, RANDOM), s"),
+        Field("TID", "int", default=0, doc="TABLED1 id (TYPE TABLE) or TABRND1 id (TYPE RANDOM)"),
+        Field("SEED", "int", default=1, pos=10, check=nonnegative,
+              doc="seed of the random generator (TYPE RANDOM): the same seed gives the same signal"),
     ),
     key=("SID",), group="time", example="DFORCE,1,1,5,10.0,OMCOS,0.0,0.078",
 ))
@@ -171,6 +173,16 @@ declare(CardSpec(
     repeat=Repeat((Field("X", "real", doc="abscissa (strictly increasing)"),
                    Field("Y", "real", doc="ordinate")), min_groups=1, end="ENDT", pos=10),
     key=("TID",), group="time", example="TABLED1,1\n,0.0,1.0,0.01,0.5,ENDT",
+))
+
+declare(CardSpec(
+    "TABRND1", "A one-sided power spectral density G(f): f in Hz, G in units^2/Hz, linear interpolation, "
+               "0 outside [f1, fn].",
+    fields=(_id("TID", "table id"),),
+    repeat=Repeat((Field("F", "real", doc="frequency, Hz (strictly increasing, >= 0)", check=nonnegative),
+                   Field("G", "real", doc="one-sided PSD, units^2/Hz", check=nonnegative)),
+                  min_groups=2, end="ENDT", pos=10),
+    key=("TID",), group="time", example="TABRND1,7\n,0.0,1.0,50.0,1.0,ENDT",
 ))
 
 # --- nonlinear block -------------------------------------------------------

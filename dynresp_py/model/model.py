@@ -181,8 +181,10 @@ def force_samples(deck: Deck, c: Card, t: np.ndarray) -> tuple[np.ndarray, float
     """SCALE s(t_n) of one DFORCE card at the times ``t`` (s), and the end of its pulse (s).
 
     s(t) is OMCOS ``(1 - cos(2 pi (t - T1) / T2)) / 2`` or SINE ``sin(2 pi (t - T1) / T2)`` for
-    T1 <= t <= T1 + T2 (0 outside), STEP ``1`` for t >= T1, or TABLE (TABLED1 TID, linear, held
-    flat beyond its ends). The force acts along +PHI(G,C) (deck units of force or moment).
+    T1 <= t <= T1 + T2 (0 outside), STEP ``1`` for t >= T1, TABLE (TABLED1 TID, linear, held
+    flat beyond its ends) or RANDOM (a stationary Gaussian signal on T1 <= t <= T1 + T2 with the
+    one-sided PSD TABRND1 TID, seeded by SEED: :mod:`.random_signal`). The force acts along
+    +PHI(G,C) (deck units of force or moment).
     """
     typ, t1, t2 = c["TYPE"], c["T1"], c["T2"]
     if typ in ("OMCOS", "SINE"):
@@ -195,6 +197,9 @@ def force_samples(deck: Deck, c: Card, t: np.ndarray) -> tuple[np.ndarray, float
     elif typ == "STEP":
         s = (t >= t1).astype(float)
         tend = t1
+    elif typ == "RANDOM":
+        s = random_samples(deck, c, t)
+        tend = t1 + t2
     else:
         tab = deck.find("TABLED1", c["TID"])
         if tab is None:
@@ -204,6 +209,38 @@ def force_samples(deck: Deck, c: Card, t: np.ndarray) -> tuple[np.ndarray, float
         nz = np.nonzero(np.abs(y) > 0)[0]
         tend = float(x[nz[-1]]) if nz.size else t1
     return c["SCALE"] * s, tend
+
+
+def psd_table(deck: Deck, c: Card, field: str = "TID") -> tuple[np.ndarray, np.ndarray]:
+    """f (Hz), G (units^2/Hz) of the TABRND1 that field ``field`` of card ``c`` names, checked."""
+    tab = deck.find("TABRND1", c[field])
+    if tab is None:
+        raise c.error(field, f"TYPE RANDOM needs a TABRND1 {c[field]}, which the deck does not have")
+    g = tab.groups()
+    f = np.array([p["F"] for p in g], dtype=float)
+    psd = np.array([p["G"] for p in g], dtype=float)
+    bad = np.nonzero(np.diff(f) <= 0)[0]
+    if bad.size:
+        j = int(bad[0]) + 2
+        raise tab.error(f"F{j}", f"frequencies must increase strictly ({f[j - 2]:g} then {f[j - 1]:g})")
+    return f, psd
+
+
+def random_samples(deck: Deck, c: Card, t: np.ndarray) -> np.ndarray:
+    """s(t_n) of a DFORCE TYPE RANDOM (unit SCALE): Gaussian, PSD TABRND1 TID on T1 <= t <= T1 + T2."""
+    from .random_signal import gaussian_from_psd
+
+    t1, t2 = c["T1"], c["T2"]
+    if t2 <= 0:
+        raise c.error("T2", f"RANDOM needs a duration T2 > 0, got {t2:g}")
+    f, psd = psd_table(deck, c)
+    inside = np.nonzero((t >= t1) & (t <= t1 + t2))[0]
+    s = np.zeros(t.shape)
+    if inside.size < 16:
+        raise c.error("T2", f"the random signal covers only {inside.size} samples of the window; make T2 longer")
+    dt = float(t[1] - t[0])
+    s[inside] = gaussian_from_psd(inside.size, dt, seed=c["SEED"], f_tab=f, g_tab=psd)
+    return s
 
 
 def build(deck: Deck) -> Model:
