@@ -406,7 +406,7 @@ def test_address_errors_list_valid(ovr_deck: Deck, addr: str, value: Any, fragme
     ("AERO.V", float("nan"), "ovr.dat:3: AERO field 3 (V)", "expected a finite real number"),
     ("AERO.V", True, "ovr.dat:3: AERO field 3 (V)", "expected a real number"),
     ("TIMEF.1.DT", "0", "ovr.dat:5: TIMEF field 5 (DT)", "must be > 0, got '0'"),
-    ("DFORCE.1.TYPE", "OMCS", "ovr.dat:6: DFORCE field 6 (TYPE)", "expected OMCOS, SINE, STEP or TABLE"),
+    ("DFORCE.1.TYPE", "OMCS", "ovr.dat:6: DFORCE field 6 (TYPE)", "expected OMCOS, SINE, STEP, TABLE or RANDOM"),
     ("DFORCE.1.TID", 2.5, "ovr.dat:6: DFORCE field 9 (TID)", "expected an integer, got 2.5"),
     ("DFORCE.1.C", "9", "ovr.dat:6: DFORCE field 4 (C)", "must be a component 1-6"),
     ("SLIDER.HYS.F2", "0.0", "ovr.dat:10: SLIDER field 7 (F2)", "must be > 0"),

@@ -323,8 +323,8 @@ def test_subprocess_end_to_end(tmp_path: Path) -> None:
     (tmp_path / "existing.h5").write_bytes(SENTINEL)
     runs = {
         "bad_choice": (["run", "bad/bad_choice.dat", "-o", "existing.h5"], 2,
-                       "error: bad/bad_choice.dat:9: DFORCE field 6 (TYPE): expected OMCOS, SINE, STEP or "
-                       "TABLE, got 'OMCS'"),
+                       "error: bad/bad_choice.dat:9: DFORCE field 6 (TYPE): expected OMCOS, SINE, STEP, TABLE or "
+                       "RANDOM, got 'OMCS'"),
         "include": (["run", "bad/include_bad_card.dat", "-o", "new.h5"], 2,
                     "error: bad/sub/bad.inc:3: GAIN field 4 (K): expected a real number, got '-4x0.0'"),
         "set": (["run", "good.dat", "--set", "SLIDER.HYS.K2=1", "-o", "existing.h5"], 2,
