@@ -262,6 +262,14 @@ declare(CardSpec(
     fields=(_grid(), _comp()), key=("G", "C"), group="output", example="OUTGRID,1,3",
 ))
 declare(CardSpec(
+    "LOADOUT", "A load recovered from the modal response, L(t) = C1 xi_1 + ... + Cn xi_n (one coefficient per "
+               "mode), written to /outputs/NAME and plotted with the sensors.",
+    fields=(_sig("NAME", "load name (the output dataset)"),),
+    repeat=Repeat((Field("C", "real", doc="load per unit modal coordinate of mode j (load units)"),),
+                  min_groups=1, pos=10),
+    key=("NAME",), group="output", example="LOADOUT,HINGE\n,4557.9,-74.5",
+))
+declare(CardSpec(
     "LOOP", "Write the hysteresis loop Y(X) of two signals over the simulation zone.",
     fields=(_sig("NAME", "loop name"), _sig("X", "signal on the x axis"), _sig("Y", "signal on the y axis")),
     key=("NAME",), group="output", example="LOOP,HYST,TH,MACT",

@@ -4,6 +4,7 @@ the kind of figure of the paper's figures 11-16. PNG files, matplotlib's Agg bac
 from __future__ import annotations
 
 import os
+import re
 from typing import Any
 
 import matplotlib
@@ -12,14 +13,21 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 
+def load_names(res: Any) -> list[str]:
+    """The LOADOUT outputs of a result: the /outputs entries that are not an OUTGRID DOF ``G_C``."""
+    return [k for k in res.outputs if not re.fullmatch(r"\d+_\d+", k)]
+
+
 def plot_result(res: Any, prefix: str) -> list[str]:
-    """Write ``PREFIX_time.png`` (every sensor against time, the SWITCH time marked) and
+    """Write ``PREFIX_time.png`` (every sensor and LOADOUT load against time, the SWITCH time marked) and
     ``PREFIX_loop_NAME.png`` for each LOOP; returns the paths written."""
     paths: list[str] = []
     names = res.sensors or list(res.signals)[:1]
-    fig, axes = plt.subplots(len(names), 1, figsize=(7, 2.2 * len(names) + 0.6), sharex=True, squeeze=False)
-    for ax, name in zip(axes[:, 0], names, strict=True):
-        ax.plot(res.time, res.signals[name], lw=0.9)
+    loads = load_names(res)
+    curves = [(n, res.signals[n]) for n in names if n in res.signals] + [(n, res.outputs[n]) for n in loads]
+    fig, axes = plt.subplots(len(curves), 1, figsize=(7, 2.2 * len(curves) + 0.6), sharex=True, squeeze=False)
+    for ax, (name, y) in zip(axes[:, 0], curves, strict=True):
+        ax.plot(res.time, y, lw=0.9)
         if res.zone_end < res.time[-1]:
             ax.axvline(res.zone_end, color="k", ls="--", lw=0.8, label="SWITCH (end of simulation zone)")
             ax.legend(loc="upper right", fontsize=7)

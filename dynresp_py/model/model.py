@@ -61,6 +61,7 @@ class Model:
     graph: SignalGraph
     outgrids: list[tuple[int, int]]
     loops: list[tuple[str, str, str]]
+    loads: list[tuple[str, np.ndarray]] = field(default_factory=list)  # LOADOUT: name, coefficients (n,)
     warnings: list[str] = field(default_factory=list)
 
     @property
@@ -270,4 +271,21 @@ def build(deck: Deck) -> Model:
         st.row(c["G"], c["C"], c)
         outgrids.append((c["G"], c["C"]))
     loops = [(c["NAME"], c["X"], c["Y"]) for c in deck.all("LOOP")]
-    return Model(deck, st, aero, V, rho, refc, mach, window, forces, graph, outgrids, loops)
+    return Model(deck, st, aero, V, rho, refc, mach, window, forces, graph, outgrids, loops,
+                 loads=load_outputs(deck, st.n))
+
+
+def load_outputs(deck: Deck, n: int) -> list[tuple[str, np.ndarray]]:
+    """The LOADOUT cards: (NAME, coefficients (n,)), the load being ``coefficients . xi``.
+
+    The coefficients are the load per unit modal coordinate of each mode (e.g. a root bending
+    moment: the root spring's moment in each mode shape); exactly one per mode.
+    """
+    out = []
+    for c in deck.all("LOADOUT"):
+        coef = np.array([g["C"] for g in c.groups()], dtype=float)
+        if coef.size != n:
+            raise c.error(None, f"LOADOUT {c['NAME']} gives {coef.size} coefficients; the model has {n} modes "
+                                "(one coefficient per mode)")
+        out.append((c["NAME"], coef))
+    return out

@@ -251,6 +251,7 @@ def run_model(model: Model, cache: LinearBlockCache | None = None, check_core: b
     y_reb = sfft.irfft(yl_w + np.einsum("fsa,fa->fs", lb.ylu, U), n=N, axis=0)
     signals = {name: sigs[:, k].copy() for k, name in enumerate(prog.names)}
     outputs = {f"{gid}_{c}": xi @ model.structure.phi[(gid, c)] for gid, c in model.outgrids}
+    outputs.update({name: xi @ coef for name, coef in model.loads})  # LOADOUT
     switch_times = g.switch_times
     zone_end = min(switch_times) if switch_times else time[-1] + w.dt
     in_zone = time < zone_end
