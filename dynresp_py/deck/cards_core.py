@@ -168,6 +168,24 @@ declare(CardSpec(
 ))
 
 declare(CardSpec(
+    "GUST", "A vertical gust w_g(t) (positive up) at x = 0, reaching a point at x (aft) at t + x/V; it acts "
+            "through the aerodynamic gust column. ONECOS: w_g = WG (1 - cos(2 pi V (t - T1) / LG)) / 2 for "
+            "0 <= V (t - T1) <= LG. DRYDEN / VKARMAN: stationary turbulence of rms WG and scale length LG on "
+            "T1 <= t <= T1 + T2, seeded by SEED. Several GUST cards add.",
+    fields=(
+        _id("SID", "gust id"),
+        Field("TYPE", "choice", doc="ONECOS, DRYDEN or VKARMAN", choices=("ONECOS", "DRYDEN", "VKARMAN")),
+        Field("WG", "real", doc="ONECOS: peak gust velocity; DRYDEN, VKARMAN: rms sigma_w (velocity units)"),
+        Field("LG", "real", doc="ONECOS: gust length; DRYDEN, VKARMAN: scale length L (length units)",
+              check=positive),
+        Field("T1", "real", default=0.0, doc="time the gust reaches x = 0 (ONECOS), or start (turbulence), s"),
+        Field("T2", "real", default=0.0, doc="duration of the turbulence, s"),
+        Field("SEED", "int", default=1, doc="seed of the turbulence's random generator", check=nonnegative),
+    ),
+    key=("SID",), group="time", example="GUST,1,ONECOS,2.0,20.0,0.1",
+))
+
+declare(CardSpec(
     "TABLED1", "A table y(x), linear interpolation, held flat beyond its ends.",
     fields=(_id("TID", "table id"),),
     repeat=Repeat((Field("X", "real", doc="abscissa (strictly increasing)"),

@@ -106,6 +106,8 @@ declare(CardSpec(
               pos=10),
         Field("CB", "int", default=None, doc="flap DOF component", check=component),
         Field("HINGE", "real", default=None, doc="flap hinge, semi-chords aft of mid-chord", check=_hinge),
+        Field("X", "real", default=0.0, doc="streamwise position of the mid-chord (gust phase lag x/V), "
+              "length units"),
     ),
     key=("SID",), group="aero",
     post=_stripth_post,

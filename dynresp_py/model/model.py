@@ -62,6 +62,7 @@ class Model:
     outgrids: list[tuple[int, int]]
     loops: list[tuple[str, str, str]]
     loads: list[tuple[str, np.ndarray]] = field(default_factory=list)  # LOADOUT: name, coefficients (n,)
+    gust: Any | None = None  # GUST: a model.gust.GustInput (samples at x = 0, gust column)
     warnings: list[str] = field(default_factory=list)
 
     @property
@@ -271,8 +272,11 @@ def build(deck: Deck) -> Model:
         st.row(c["G"], c["C"], c)
         outgrids.append((c["G"], c["C"]))
     loops = [(c["NAME"], c["X"], c["Y"]) for c in deck.all("LOOP")]
+    from .gust import build_gust
+
+    gust = build_gust(deck, st, window.time if window is not None else None, V)
     return Model(deck, st, aero, V, rho, refc, mach, window, forces, graph, outgrids, loops,
-                 loads=load_outputs(deck, st.n))
+                 loads=load_outputs(deck, st.n), gust=gust)
 
 
 def load_outputs(deck: Deck, n: int) -> list[tuple[str, np.ndarray]]:

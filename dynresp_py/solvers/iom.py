@@ -227,6 +227,10 @@ def run_model(model: Model, cache: LinearBlockCache | None = None, check_core: b
     for f in model.forces:
         d = lb.force_dofs.index(f.dof)
         xl += lb.xd[:, :, d] * sfft.rfft(f.samples)[:, None]
+    if model.gust is not None:  # GUST: A^-1 q Q_hg W_g / V (solvers/gust.py)
+        from .gust import gust_response
+
+        xl += gust_response(model, lb.omega)
     yl_disp_w = lb.sensor_displacements(xl)  # the march works on displacements
     yl_w = yl_disp_w * derivative_factors(lb.omega, lb.orders) if lb.orders.any() else yl_disp_w
     yl = sfft.irfft(yl_disp_w, n=N, axis=0)
