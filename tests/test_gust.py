@@ -150,3 +150,28 @@ def test_turbulence_psds_integrate_to_sigma_squared() -> None:
     for psd in (dryden_psd, von_karman_psd):
         g = psd(f, 2.0, 300.0, 60.0)
         assert np.trapezoid(g, f) == pytest.approx(4.0, rel=2e-3)
+
+
+def test_dlm_gust_lift_of_a_high_aspect_ratio_wing_mid_span_against_sears() -> None:
+    """A rectangular wing of aspect ratio 16 (semi-span 8 chords, mirrored), mid-chord at x = 0:
+    the lift per unit span of its mid-span strip in a sinusoidal gust, per q and unit w_g / V, is
+    2-D Sears' 4 pi b S(k) within 3 % in magnitude and 2.5 degrees in phase at k = 0.2 and 0.5
+    (measured with 32 x 10 boxes: 1.2 % and 0.9 deg at k = 0.2, 1.6 % and 0.25 deg at k = 0.4);
+    in a steady gust (k = 0) the finite span lowers it (measured 0.93 of 2-D;
+    a lifting-line AR / (AR + 2) = 0.89 average)."""
+    from dynresp_py.aero import dlm
+    from dynresp_py.aero.gust import dlm_gust_column
+
+    b, semispan, nsp = 0.5, 8.0, 32
+    s = dlm.Surface(1000, (-b, 0.0, 0.0), 2 * b, (-b, semispan, 0.0), 2 * b,
+                    tuple(np.linspace(0.0, 1.0, nsp + 1)), dlm.uniform_divisions(10))
+    boxes = dlm.surface_boxes(s)
+    y = dlm.box_geometry(boxes)["offset_l"][:, 1]
+    dy = semispan / nsp
+    h = (y < dy).astype(float)[:, None] / dy          # the "mode": lift per unit span of the mid-span strip
+    k = np.array([0.0, 0.2, 0.5])
+    prob = dlm.DlmProblem(boxes, h, np.zeros_like(h), np.zeros_like(h), 0.0, 2 * b, k, symmetry=1)
+    ratio = dlm_gust_column(prob)[:, 0] / (4 * np.pi * b * sears(k))
+    assert 0.85 < abs(ratio[0]) < 1.0 and abs(np.angle(ratio[0])) < 1e-9
+    assert np.all(np.abs(np.abs(ratio[1:]) - 1) < 0.03), ratio
+    assert np.all(np.abs(np.angle(ratio[1:], deg=True)) < 2.5), np.angle(ratio, deg=True)
