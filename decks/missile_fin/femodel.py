@@ -482,3 +482,22 @@ def strips(fe: FEModel, surface_names: list[str] | None = None) -> list[Strip]:
             al = 0.5 * (fe.rotation_vector(n1, s.s) + fe.rotation_vector(n2, s.s))
             out.append(Strip(s.name, j + 1, s.semichord, s.a, Lel, -w, al))
     return out
+
+
+def root_bending_row(fe: FEModel, surface_name: str = SOFT_FIN) -> np.ndarray:
+    """Row vector r (ndof,) with ``r @ x`` the root bending moment of a surface, N m: the moment of
+    its root bending spring about the chord axis x, ``k_flap ((theta_root - theta_body) . x)``.
+
+    By the fin's equilibrium it equals the moment about the chord axis at the root of the loads
+    on the fin (positive about +x). The LOADOUT coefficients of a modal deck are
+    ``root_bending_row(fe) @ modes.phi`` (one per mode, N m per unit modal coordinate).
+    """
+    surf = next(s for s in fe.params.surfaces if s.name == surface_name)
+    body = body_node_at(fe, surf.x_root)
+    ex = np.array([1.0, 0.0, 0.0])
+    return surf.k_flap * (fe.rotation_vector(f"{surf.name}_0", ex) - fe.rotation_vector(body, ex))
+
+
+def root_bending_coefficients(fe: FEModel, modes: Modes, surface_name: str = SOFT_FIN) -> np.ndarray:
+    """The LOADOUT coefficients (n,) of a surface's root bending moment in the modes (N m per unit xi)."""
+    return root_bending_row(fe, surface_name) @ modes.phi
