@@ -175,3 +175,40 @@ def test_dlm_gust_lift_of_a_high_aspect_ratio_wing_mid_span_against_sears() -> N
     assert 0.85 < abs(ratio[0]) < 1.0 and abs(np.angle(ratio[0])) < 1e-9
     assert np.all(np.abs(np.abs(ratio[1:]) - 1) < 0.03), ratio
     assert np.all(np.abs(np.angle(ratio[1:], deg=True)) < 2.5), np.angle(ratio, deg=True)
+
+
+def test_dryden_turbulence_sample_psd_matches() -> None:
+    """GUST DRYDEN through the deck: the gust history's Welch PSD follows Dryden's PSD (statistical error)."""
+    from scipy import signal
+
+    from dynresp_py.deck.deck import loads_deck
+
+    text = ("MODE,1,2.0\nPHI,1,3,1.0\nPHI,1,5,0.0\nAERO,0,50.0,1.2,1.0\nTIMEF,1,0.0,131.072,0.002\n"
+            "STRIPTH,1,0.5,-0.2,1.0,1,3,1,5\nGUST,1,DRYDEN,1.5,40.0,0.0,200.0,5\n")
+    w = dr.build_model(loads_deck(text)).gust.samples
+    f, p = signal.welch(w, fs=500.0, nperseg=2048)
+    g = dryden_psd(f, 1.5, 40.0, 50.0)
+    nseg = (w.size - 1024) // 1024
+    sig = np.sqrt(1.056 / nseg)
+    use = (f > 0.5) & (f < 50.0)
+    z = (p[use] / g[use] - 1.0) / sig
+    assert abs(z[::4].mean()) < 3.0 / np.sqrt(z[::4].size) and 0.8 < z.std() < 1.2, (z.mean(), z.std())
+    assert np.sqrt(np.mean(w**2)) == pytest.approx(1.5, rel=0.1)
+
+
+@pytest.mark.parametrize("extra,msg", [
+    ("QHH,0.0,1,1,1.0,0.0\n", "QHH cards have none"),
+    ("", "the deck has none"),
+    ("QHHFILE,q.h5\n", "no 'qhg' dataset"),
+])
+def test_gust_deck_errors(tmp_path: Path, extra: str, msg: str) -> None:
+    from dynresp_py.deck.deck import loads_deck
+    from dynresp_py.errors import DeckError
+
+    with h5py.File(tmp_path / "q.h5", "w") as f:
+        f["k"] = np.array([0.0, 1.0])
+        f["qhh"] = np.zeros((2, 1, 1), complex)
+    text = "MODE,1,2.0\nPHI,1,3,1.0\nAERO,0,50.0,1.2,1.0\nTIMEF,1,0.0,1.0,0.01\nGUST,7,ONECOS,1.0,5.0\n" + extra
+    with pytest.raises(DeckError) as e:
+        dr.build_model(loads_deck(text, filename="g.dat", directory=str(tmp_path)))
+    assert msg in str(e.value) and "g.dat" in str(e.value), str(e.value)
