@@ -212,3 +212,35 @@ def test_gust_deck_errors(tmp_path: Path, extra: str, msg: str) -> None:
     with pytest.raises(DeckError) as e:
         dr.build_model(loads_deck(text, filename="g.dat", directory=str(tmp_path)))
     assert msg in str(e.value) and "g.dat" in str(e.value), str(e.value)
+
+
+def test_dlm_deck_gust_column_is_cached_and_phase_lagged(tmp_path: Path) -> None:
+    """The Goland wing's DLM deck (coarse boxes) with a GUST: the column is the DLM problem's
+    (regression), cached next to the deck, and a gust reference moved by dx multiplies it by
+    exp(-i k_pa dx) (the convected gust: a pure delay; independent of the AIC)."""
+    src = SECTION.parent / "goland"
+    if not (src / "goland_dlm.dat").exists():
+        pytest.skip("decks/goland not present")
+    for f in src.iterdir():
+        if f.is_file():
+            shutil.copy(f, tmp_path / f.name)
+    deck = tmp_path / "goland_dlm.dat"
+    deck.write_text(deck.read_text() + "TIMEF,1,0.0,2.0,0.005\nGUST,1,ONECOS,1.0,20.0,0.1\n")
+    over = {"CAERO1.1001.NSPAN": 4, "CAERO1.1001.NCHORD": 2}
+    from dynresp_py.aero import dlm
+    from dynresp_py.aero.dlm_aero import problem_from_deck
+    from dynresp_py.aero.gust import dlm_gust_column
+
+    m1 = dr.build_model(str(deck), over)
+    assert list((tmp_path / ".dynresp_cache").glob("qhg-*.h5"))
+    m2 = dr.build_model(str(deck), over)
+    prob, _ = problem_from_deck(m2.deck, m2.structure)
+    k = np.asarray(prob.k)
+    c1, c2 = m1.gust.aero.column(k), m2.gust.aero.column(k)
+    assert np.array_equal(c1, c2)
+    assert np.allclose(c1, dlm_gust_column(prob), rtol=1e-12, atol=0)
+    assert np.max(np.abs(c1)) > 0
+    shifted = dlm.DlmProblem(dlm.Boxes(prob.boxes.ids, prob.boxes.owner, prob.boxes.corners + [0.7, 0.0, 0.0]),
+                             prob.h_load, prob.h_ctrl, prob.h_slope, prob.mach, prob.refc, prob.k, prob.symmetry)
+    lag = np.exp(-1j * dlm.panelaero_k(k, prob.refc) * 0.7)[:, None]
+    assert np.allclose(dlm_gust_column(shifted), c1 * lag, rtol=1e-9, atol=1e-12 * np.max(np.abs(c1)))

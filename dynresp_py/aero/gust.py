@@ -165,3 +165,40 @@ def von_karman_psd(f: np.ndarray, sigma: float, scale: float, v: float) -> np.nd
     (``int_0^inf G df = sigma^2``)."""
     u = 1.339 * 2.0 * np.pi * np.asarray(f, dtype=float) * scale / v
     return sigma**2 * (2.0 * scale / v) * (1.0 + 8.0 / 3.0 * u**2) / (1.0 + u**2) ** (11.0 / 6.0)
+
+
+def dlm_gust_from_deck(deck: Any, structure: Any, cache: bool = True) -> DlmGust:
+    """The doublet-lattice gust column of a deck with CAERO1 cards, cached next to the deck.
+
+    The cache is ``.dynresp_cache/qhg-<hash>.h5`` (datasets ``k``, ``qhg``; attribute ``digest``),
+    keyed by the same digest of the DLM inputs as the ``Q_hh`` cache; an unreadable or stale file
+    is recomputed. Decks given as text are not cached.
+    """
+    import os
+
+    import h5py
+
+    from ..fileio import atomic_h5
+    from .dlm_aero import cache_file, problem_from_deck
+
+    problem, _ = problem_from_deck(deck, structure)
+    digest = problem.digest()
+    path = cache_file(deck, digest) if cache else None
+    if path is not None:
+        path = os.path.join(os.path.dirname(path), "qhg-" + os.path.basename(path)[4:])
+        try:
+            with h5py.File(path, "r") as f:
+                if f.attrs.get("digest", "") == digest:
+                    return DlmGust(f["k"][()], f["qhg"][()])
+        except (OSError, KeyError):
+            pass
+    q = dlm_gust_column(problem)
+    if path is not None:
+        try:
+            with atomic_h5(path) as f:
+                f.create_dataset("k", data=np.asarray(problem.k, dtype=float))
+                f.create_dataset("qhg", data=q)
+                f.attrs["digest"] = digest
+        except OSError:
+            pass  # a read-only deck folder: the column is recomputed next time
+    return DlmGust(problem.k, q)

@@ -67,10 +67,7 @@ def gust_column_from_deck(deck: Deck, st: Any, card: Card) -> Any:
         xs = {c["SID"]: c["X"] for c in deck.all("STRIPTH")}
         parts.append(G.StripGust(sa.strips, sa.phi_rows, [xs[s.sid] for s in sa.strips], sa.refc))
     if deck.all("CAERO1"):
-        from ..aero.dlm_aero import problem_from_deck
-
-        prob, _ = problem_from_deck(deck, st)
-        parts.append(G.DlmGust(prob.k, G.dlm_gust_column(prob)))
+        parts.append(G.dlm_gust_from_deck(deck, st))
     if not parts:
         raise card.error(None, "a gust acts through the aerodynamics, and the deck has none (QHHFILE, STRIPTH "
                                "or CAERO1)")
