@@ -107,33 +107,53 @@ def test_oscillator_rms_matches_integral_of_h2_g(shape: str) -> None:
     assert sigma < 0.1 * integral                        # the check has teeth
 
 
-def test_section_rms_matches_integral_of_h2_g() -> None:
+def _section_h_pitch(f: np.ndarray, v: float) -> np.ndarray:
+    """Pitch response to a unit pitch moment of the section in physical coordinates [h, alpha], from
+    decks/section/make_section.py's parameters and Jones-Theodorsen aerodynamics (no dynresp code):
+    the CELAS2 fictitious spring KF is the only pitch spring (no loop)."""
+    import sys
+
+    sys.path.insert(0, str(SECTION))
+    try:
+        import make_section as ms
+    finally:
+        sys.path.remove(str(SECTION))
+    d = ms.derived()
+    M = np.array([[d["m"], d["S_alpha"]], [d["S_alpha"], d["I_alpha"]]])
+    K = np.diag([d["K_h"], d["KF"]])
+    b, rho = ms.SECTION["b"], ms.SECTION["rho"]
+    w = 2 * np.pi * np.asarray(f)
+    A = -(w**2)[:, None, None] * M + K - 0.5 * rho * v**2 * ms.theodorsen_jones(w * b / v)
+    return np.linalg.solve(A, np.broadcast_to(np.array([0.0, 1.0 + 0j]), (w.size, 2))[..., None])[:, 1, 0]
+
+
+@pytest.mark.parametrize("shape", ["white", "shaped"])
+def test_section_rms_matches_integral_of_h2_g(shape: str) -> None:
     """The linear section (Jones aero table, pitch spring KF, V = 61 m/s) under a random pitch
-    moment. H(f) is solved here from the model's matrices and Q table (a regression check of the
-    IOM's use of the random force, not of the aerodynamics): E[theta^2] = int |H|^2 G df."""
+    moment: E[theta^2] = int |H|^2 G df, H of the physical section written independently of the
+    modal deck (make_section.py's parameters), averaged over 6 seeds, within 3 statistical sigmas."""
     if not (SECTION / "section_model.inc").exists():
         pytest.skip("decks/section not present")
-    f_tab, g_tab = np.array([0.0, 40.0, 60.0]), np.array([4.0, 4.0, 0.0])
+    if shape == "white":
+        f_tab, g_tab = np.array([0.0, 250.0]), np.array([4.0, 4.0])
+    else:
+        f_tab, g_tab = np.array([0.0, 40.0, 60.0]), np.array([4.0, 4.0, 0.0])
     ms = []
     for s in range(1, 7):
         text = (f"INCLUDE '{SECTION / 'section_model.inc'}'\nAERO,0,61.0,1.225,1.0,0.0\n"
                 f"TIMEF,1,0.0,32.768,0.002\nDFORCE,1,1,5,1.0,RANDOM,0.0,40.0,7\n,{s}\n"
                 + _table(f_tab, g_tab) + "OUTGRID,1,5\n")
-        deck = loads_deck(text, directory=str(SECTION))
-        res = dr.run(deck)
+        res = dr.run(loads_deck(text, directory=str(SECTION)))
         ms.append(np.mean(res.outputs["1_5"] ** 2))
-    model = dr.build_model(deck)
-    st, n, dt = model.structure, 16384, 0.002
+    n, dt = 16384, 0.002
     fk = np.arange(n // 2 + 1) / (n * dt)
-    w = 2 * np.pi * fk
-    A = -(w**2)[:, None, None] * st.GM + 1j * w[:, None, None] * st.GC + st.GK
-    A = A - model.q * model.aero.q_matrix(w * model.refc / (2 * model.velocity))
-    ph = st.phi[(1, 5)]
-    h = ph @ np.linalg.solve(A, np.broadcast_to(ph.astype(complex), (w.size, 2))[..., None])[..., 0].T
-    vk = np.abs(h) ** 2 * bin_variances(n, dt, psd_on_grid(fk, f_tab, g_tab))
+    vk = np.abs(_section_h_pitch(fk, 61.0)) ** 2 * bin_variances(n, dt, psd_on_grid(fk, f_tab, g_tab))
     sigma = np.sqrt(np.sum(vk**2)) / np.sqrt(len(ms))
-    assert abs(np.mean(ms) - vk.sum()) < 3.0 * sigma, (np.mean(ms), vk.sum(), sigma)
-    assert sigma < 0.1 * vk.sum()
+    fine = np.linspace(0.0, min(f_tab[-1], 250.0), 400001)
+    integral = np.trapezoid(np.abs(_section_h_pitch(fine, 61.0)) ** 2 * psd_on_grid(fine, f_tab, g_tab), fine)
+    assert abs(vk.sum() - integral) < 0.05 * sigma      # the bin grid resolves the modes
+    assert abs(np.mean(ms) - integral) < 3.0 * sigma, (np.mean(ms), integral, sigma)
+    assert sigma < 0.1 * integral
 
 
 @pytest.mark.parametrize("text,field,msg", [
