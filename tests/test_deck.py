@@ -140,8 +140,8 @@ def test_deck_md_examples_of_the_message_format() -> None:
     text = "MODE,1,2.0\nPHI,1,1,1.0\n$ comment\nDFORCE,1,1,1,10.0,OMCS,0.0,0.1\n"
     with pytest.raises(DeckError) as ei:
         loads_deck(text, filename="fin.dat")
-    assert str(ei.value) == ("fin.dat:4: DFORCE field 6 (TYPE): expected OMCOS, SINE, STEP or TABLE, "
-                             "got 'OMCS'")
+    assert str(ei.value) == ("fin.dat:4: DFORCE field 6 (TYPE): expected OMCOS, SINE, STEP, TABLE or "
+                             "RANDOM, got 'OMCS'")
     assert (ei.value.file, ei.value.line, ei.value.card, ei.value.field) == ("fin.dat", 4, "DFORCE",
                                                                               "field 6 (TYPE)")
 
@@ -407,7 +407,7 @@ def test_address_errors_list_valid(ovr_deck: Deck, addr: str, value: Any, fragme
     ("AERO.V", float("nan"), "ovr.dat:3: AERO field 3 (V)", "expected a finite real number"),
     ("AERO.V", True, "ovr.dat:3: AERO field 3 (V)", "expected a real number"),
     ("TIMEF.1.DT", "0", "ovr.dat:5: TIMEF field 5 (DT)", "must be > 0, got '0'"),
-    ("DFORCE.1.TYPE", "OMCS", "ovr.dat:6: DFORCE field 6 (TYPE)", "expected OMCOS, SINE, STEP or TABLE"),
+    ("DFORCE.1.TYPE", "OMCS", "ovr.dat:6: DFORCE field 6 (TYPE)", "expected OMCOS, SINE, STEP, TABLE or RANDOM"),
     ("DFORCE.1.TID", 2.5, "ovr.dat:6: DFORCE field 9 (TID)", "expected an integer, got 2.5"),
     ("DFORCE.1.C", "9", "ovr.dat:6: DFORCE field 4 (C)", "must be a component 1-6"),
     ("SLIDER.HYS.F2", "0.0", "ovr.dat:10: SLIDER field 7 (F2)", "must be > 0"),

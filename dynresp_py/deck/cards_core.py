@@ -161,12 +161,32 @@ declare(CardSpec(
         _id("SID", "force id"),
         _grid(), _comp(),
         Field("SCALE", "real", default=1.0, doc="amplitude (force or moment units)"),
-        Field("TYPE", "choice", doc="time function", choices=("OMCOS", "SINE", "STEP", "TABLE")),
+        Field("TYPE", "choice", doc="time function", choices=("OMCOS", "SINE", "STEP", "TABLE", "RANDOM")),
         Field("T1", "real", default=0.0, doc="start time, s"),
-        Field("T2", "real", default=0.0, doc="duration (OMCOS, SINE), s"),
-        Field("TID", "int", default=0, doc="TABLED1 id (TYPE TABLE)"),
+        Field("T2", "real", default=0.0, doc="duration (OMCOS, SINE, RANDOM), s"),
+        Field("TID", "int", default=0, doc="TABLED1 id (TYPE TABLE) or TABRND1 id (TYPE RANDOM)"),
+        Field("SEED", "int", default=1, pos=10, check=nonnegative,
+              doc="seed of the random generator (TYPE RANDOM): the same seed gives the same signal"),
     ),
     key=("SID",), linear_block=False, group="time", example="DFORCE,1,1,5,10.0,OMCOS,0.0,0.078",
+))
+
+declare(CardSpec(
+    "GUST", "A vertical gust w_g(t) (positive up) at x = 0, reaching a point at x (aft) at t + x/V; it acts "
+            "through the aerodynamic gust column. ONECOS: w_g = WG (1 - cos(2 pi V (t - T1) / LG)) / 2 for "
+            "0 <= V (t - T1) <= LG. DRYDEN / VKARMAN: stationary turbulence of rms WG and scale length LG on "
+            "T1 <= t <= T1 + T2, seeded by SEED. Several GUST cards add.",
+    fields=(
+        _id("SID", "gust id"),
+        Field("TYPE", "choice", doc="ONECOS, DRYDEN or VKARMAN", choices=("ONECOS", "DRYDEN", "VKARMAN")),
+        Field("WG", "real", doc="ONECOS: peak gust velocity; DRYDEN, VKARMAN: rms sigma_w (velocity units)"),
+        Field("LG", "real", doc="ONECOS: gust length; DRYDEN, VKARMAN: scale length L (length units)",
+              check=positive),
+        Field("T1", "real", default=0.0, doc="time the gust reaches x = 0 (ONECOS), or start (turbulence), s"),
+        Field("T2", "real", default=0.0, doc="duration of the turbulence, s"),
+        Field("SEED", "int", default=1, doc="seed of the turbulence's random generator", check=nonnegative),
+    ),
+    key=("SID",), group="time", example="GUST,1,ONECOS,2.0,20.0,0.1",
 ))
 
 declare(CardSpec(
@@ -175,6 +195,16 @@ declare(CardSpec(
     repeat=Repeat((Field("X", "real", doc="abscissa (strictly increasing)"),
                    Field("Y", "real", doc="ordinate")), min_groups=1, end="ENDT", pos=10),
     key=("TID",), linear_block=False, group="time", example="TABLED1,1\n,0.0,1.0,0.01,0.5,ENDT",
+))
+
+declare(CardSpec(
+    "TABRND1", "A one-sided power spectral density G(f): f in Hz, G in units^2/Hz, linear interpolation, "
+               "0 outside [f1, fn].",
+    fields=(_id("TID", "table id"),),
+    repeat=Repeat((Field("F", "real", doc="frequency, Hz (strictly increasing, >= 0)", check=nonnegative),
+                   Field("G", "real", doc="one-sided PSD, units^2/Hz", check=nonnegative)),
+                  min_groups=2, end="ENDT", pos=10),
+    key=("TID",), group="time", example="TABRND1,7\n,0.0,1.0,50.0,1.0,ENDT",
 ))
 
 # --- nonlinear block -------------------------------------------------------
@@ -259,6 +289,14 @@ declare(CardSpec(
 declare(CardSpec(
     "OUTGRID", "Write the time history of DOF (G,C) to /outputs/G_C.",
     fields=(_grid(), _comp()), key=("G", "C"), linear_block=False, group="output", example="OUTGRID,1,3",
+))
+declare(CardSpec(
+    "LOADOUT", "A load recovered from the modal response, L(t) = C1 xi_1 + ... + Cn xi_n (one coefficient per "
+               "mode), written to /outputs/NAME and plotted with the sensors.",
+    fields=(_sig("NAME", "load name (the output dataset)"),),
+    repeat=Repeat((Field("C", "real", doc="load per unit modal coordinate of mode j (load units)"),),
+                  min_groups=1, pos=10),
+    key=("NAME",), group="output", example="LOADOUT,HINGE\n,4557.9,-74.5",
 ))
 declare(CardSpec(
     "LOOP", "Write the hysteresis loop Y(X) of two signals over the simulation zone.",

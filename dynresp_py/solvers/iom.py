@@ -411,6 +411,10 @@ def run_model(model: Model, cache: LinearBlockCache | None = None, check_core: b
     for f in model.forces:
         d = lb.force_dofs.index(f.dof)
         xl += lb.xd[:, :, d] * sfft.rfft(f.samples)[:, None]
+    if model.gust is not None:  # GUST: A^-1 q Q_hg W_g / V (solvers/gust.py)
+        from .gust import gust_response
+
+        xl += gust_response(model, lb.omega)
     yl_disp_w = lb.sensor_displacements(xl)  # the march works on displacements
     yl_w = yl_disp_w * derivative_factors(lb.omega, lb.orders) if lb.orders.any() else yl_disp_w
     yl = sfft.irfft(yl_disp_w, n=N, axis=0)
@@ -435,6 +439,7 @@ def run_model(model: Model, cache: LinearBlockCache | None = None, check_core: b
     y_reb = sfft.irfft(yl_w + np.einsum("fsa,fa->fs", lb.ylu, U), n=N, axis=0)
     signals = {name: sigs[:, k].copy() for k, name in enumerate(prog.names)}
     outputs = {f"{gid}_{c}": xi @ model.structure.phi[(gid, c)] for gid, c in model.outgrids}
+    outputs.update({name: xi @ coef for name, coef in model.loads})  # LOADOUT
     switch_times = g.switch_times
     zone_end = min(switch_times) if switch_times else time[-1] + w.dt
     in_zone = time < zone_end
