@@ -8,15 +8,19 @@
 * ``run_diagnostics``: ``closure_residual`` (marched vs rebuilt sensor signals, relative
   to their peak), ``tail_ratio`` (peak in the last 5 % of the window relative to the
   overall peak), and warnings (window too short, unconverged steps).
-* ``classify``: ``decaying`` / ``lco`` / ``divergent`` from the envelope of the sensor
-  signals over the simulation zone (before the first SWITCH), with the reasoning.
+* ``classify`` / ``sensor_verdict``: ``decaying`` / ``lco`` / ``divergent`` / ``undecided`` from
+  the growth rate of the envelope of each sensor signal over the simulation zone (after the
+  forces end, before the first SWITCH), with its uncertainty; per sensor also the final envelope
+  amplitude and the dominant frequency.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
+from scipy import stats as _stats
 
 TAIL_WARN = 0.02
 
@@ -142,54 +146,213 @@ def run_diagnostics(model: Any, lb: Any, sigs: np.ndarray, prog: Any, y_reb: np.
     }
 
 
-def classify(model: Any, signals: dict[str, np.ndarray], time: np.ndarray,
-             zone_end: float) -> tuple[str, str]:
-    """decaying / lco / divergent from the envelope of the sensor signals over the simulation zone.
+# --- the verdict: growth rate of the envelope -------------------------------------------------
+# The thresholds (dimensionless; G = sigma * T_fit is the change of log(amplitude) over the fitted
+# span T_fit) and why:
+CONFIDENCE = 0.995  # two-sided Student-t level of the sigma test (3 standard errors for many cycles)
+G_MATERIAL = 0.002  # a significant growth must also change the amplitude by > 0.2 % over the fit:
+#                     the per-cycle amplitude of a sampled sine is exact to (pi f DT)^2 / 2 (< 5e-4
+#                     for 20 samples a cycle), so a smaller drift is within what the sampling gives
+G_STEADY = 0.05  # an LCO: the confidence interval of G lies within +-5 % (a steady envelope)
+MIN_WINDOWS = 6  # fewer envelope samples in a fit cannot give a growth rate and its uncertainty
+MIN_CYCLES_LCO = 8  # "steady over many cycles"
+WINDOW_CYCLES = (1, 2, 4, 8)  # envelope windows of 1..8 cycles: the longer ones ride over beats
+REST = 1e-3  # a final amplitude below 1e-3 of the peak over the zone (forced part included) is at rest
+TRANSIENT_DROP = 1.5  # an envelope minimum with a 1.5x drop before it ends a dying transient
+STATUS_RANK = {"decaying": 0, "lco": 1, "undecided": 2, "divergent": 3}
 
-    The part of the zone after the external forces end is cut in four; the oscillation amplitude
-    of each quarter (half its peak-to-peak, so that a response settling on a shifted rest
-    position, as hysteresis leaves it, is not taken for an oscillation) makes the envelope
-    A1..A4. Growing (A4 > 1.05 A3 and A3 > A2) is divergent, steady (A4/A3 and A3/A2 within
-    5 % / 10 %) is an LCO, anything else decays; an amplitude below 1e-3 of the signal's peak
-    is at rest. The worst sensor decides. A decaying response that comes to rest away from its
-    starting position (the equilibrium shift hysteresis leaves) says where, in the reasoning.
+
+def dominant_frequency(s: np.ndarray, dt: float) -> float:
+    """The frequency (Hz) of the largest peak of the spectrum of ``s`` (mean and linear trend removed,
+    Hann window, zero-padded 8x, parabolic interpolation of the peak); 0 for a signal without one."""
+    n = s.size
+    if n < 8:
+        return 0.0
+    t = np.arange(n)
+    x = s - np.polyval(np.polyfit(t, s, 1), t)
+    if not np.any(x):
+        return 0.0
+    nf = 8 * n
+    spec = np.abs(np.fft.rfft(x * np.hanning(n), n=nf))
+    k = int(np.argmax(spec[1:]) + 1)
+    if k <= 1 or k >= spec.size - 1:
+        return k / (nf * dt)
+    a, b, c = np.log(spec[k - 1:k + 2] + 1e-300)
+    d = 0.5 * (a - c) / (a - 2 * b + c) if (a - 2 * b + c) != 0 else 0.0
+    return float((k + d) / (nf * dt))
+
+
+def _envelope(s: np.ndarray, t: np.ndarray, L: int) -> tuple[np.ndarray, np.ndarray]:
+    """Half the peak-to-peak of ``s`` over consecutive windows of L samples (one cycle), at the window
+    centres: an envelope that a shifted rest position (hysteresis) does not bias."""
+    m = s.size // L
+    if m == 0:
+        return np.zeros(0), np.zeros(0)
+    st = s[s.size - m * L:].reshape(m, L)  # aligned on the end of the zone (the part that decides)
+    tt = t[s.size - m * L:].reshape(m, L)
+    return 0.5 * (st.max(axis=1) - st.min(axis=1)), tt.mean(axis=1)
+
+
+def _fit(tw: np.ndarray, y: np.ndarray) -> tuple[float, float, int]:
+    """Least-squares growth rate of log-envelope ``y`` over ``tw``: (sigma 1/s, its standard error,
+    degrees of freedom)."""
+    if tw.size < 3:
+        return 0.0, math.inf, 0
+    tc = tw - tw.mean()
+    sxx = float(tc @ tc)
+    sig = float(tc @ (y - y.mean())) / sxx
+    r = y - y.mean() - sig * tc
+    dof = tw.size - 2
+    return sig, math.sqrt(float(r @ r) / dof / sxx), dof
+
+
+def sensor_verdict(s: np.ndarray, time: np.ndarray, t_start: float, zone_end: float,
+                   peak: float | None = None) -> dict[str, Any]:
+    """The verdict on one signal over the zone [t_start, zone_end) (the forces have ended).
+
+    The envelope is half the peak-to-peak over consecutive cycles of the dominant frequency; a
+    straight line fitted to its logarithm gives the growth rate sigma (1/s, > 0 growing) and its
+    standard error (with a sinusoid at the beat frequency and its harmonic in the regression when two
+    modes beat, and then only over spans of at least two beat periods). The fit is made over the last
+    quarter, the last half and, after a dying transient (an envelope minimum with a 1.5x drop before
+    it), from that minimum on; the latest span that decides gives the status:
+
+    * ``divergent``: sigma > 0 at the 99.5 % level (Student t) and the amplitude grows by more than
+      0.2 % over the span; ``decaying``: the same for sigma < 0, or the final amplitude below 1e-3 of
+      ``peak`` (default: the peak |s| over the zone) - at rest, also on a shifted rest position;
+    * ``lco``: the confidence interval of sigma * span within +-1 % over at least 8 cycles;
+    * ``undecided``: none of these; ``zone_needed`` (s) is the zone length that would decide.
+
+    Returns a dict: status, sigma, sigma_err, cycles, t_fit (start, end), amplitude (mean envelope
+    over the last fit's final quarter, >= 1 cycle), frequency (Hz, over the end of the zone),
+    zone_needed (s, NaN unless undecided), reason (one line of text).
     """
-    g = model.graph
-    names = [s.name for s in g.sensors] or list(signals)[:1]
+    sel = (time >= t_start) & (time < zone_end)
+    t = time[sel]
+    x = np.asarray(s, dtype=float)[sel]
+    out: dict[str, Any] = {"status": "undecided", "sigma": math.nan, "sigma_err": math.nan, "cycles": 0.0,
+                           "t_fit": (math.nan, math.nan), "amplitude": 0.0, "frequency": 0.0,
+                           "zone_needed": math.nan, "reason": ""}
+    if x.size < 8:
+        out["reason"] = "the zone after the forces holds fewer than 8 samples"
+        out["zone_needed"] = 16 * float(time[1] - time[0]) if time.size > 1 else math.nan
+        return out
+    dt = float(t[1] - t[0])
+    zone = float(t[-1] - t[0] + dt)
+    pk = float(np.max(np.abs(x))) if peak is None else float(peak)
+    half = x[x.size // 2:]
+    f = dominant_frequency(half, dt)
+    out["frequency"] = f
+    cycles_zone = f * zone
+    L = int(round(1.0 / (f * dt))) if f > 0 and cycles_zone >= 4 else max(2, x.size // 32)
+    L = max(2, min(L, x.size // 4))
+    A, tw = _envelope(x, t, L)
+    tail = A[-max(1, A.size // 8):]  # the final amplitude: the last eighth of the zone
+    out["amplitude"] = float(np.mean(tail)) if tail.size else 0.0
+    if pk == 0 or out["amplitude"] <= REST * pk:
+        out.update(status="decaying", sigma=math.nan, cycles=cycles_zone, t_fit=(float(t[0]), float(t[-1])),
+                   zone_needed=math.nan,
+                   reason=f"at rest (final amplitude {out['amplitude']:.3g} <= {REST:g} x peak {pk:.3g})")
+        return out
+    y = np.log(np.maximum(A, 1e-300))
+    nA = A.size
+    fracs = [0.75, 0.5, 0.0]  # candidate fit starts (fractions of the zone), the latest first
+    sm = np.convolve(y, np.ones(3) / 3, mode="same") if nA >= 3 else y
+    m = int(np.argmin(sm[1:-1]) + 1) if nA >= 3 else 0
+    if 0 < m < nA - MIN_WINDOWS and np.max(y[:m]) - sm[m] > math.log(TRANSIENT_DROP):
+        fracs.append((tw[m] - 0.5 * L * dt - t[0]) / zone)  # after a dying transient
+    fracs = sorted(set(fracs), reverse=True)
+    fits = []
+    for fr in fracs:
+        t_s = t[0] + fr * zone
+        best = None
+        for k in WINDOW_CYCLES:  # the envelope over k cycles: the least uncertain fit decides
+            Ak, twk = _envelope(x[t >= t_s - 1e-12 * zone], t[t >= t_s - 1e-12 * zone], k * L)
+            if Ak.size < MIN_WINDOWS:
+                break
+            sig, se, dof = _fit(twk, np.log(np.maximum(Ak, 1e-300)))
+            span = float(t[-1] + dt - (twk[0] - 0.5 * k * L * dt))
+            tq = float(_stats.t.ppf(0.5 + CONFIDENCE / 2, dof))
+            if best is None or tq * se < best[5] * best[2]:
+                best = (sig, se, tq, span, k, tq)
+        if best is None:
+            continue
+        sig, se, tq, span, k, _ = best
+        cyc = span * f if f > 0 else 0.0
+        G, c = sig * span, tq * se * span
+        if G - c > 0 and G > G_MATERIAL:
+            st = "divergent"
+        elif G + c < 0 and G < -G_MATERIAL:
+            st = "decaying"
+        elif abs(G) + c <= G_STEADY and cyc >= MIN_CYCLES_LCO:
+            st = "lco"
+        else:
+            st = "undecided"
+        fits.append((st, sig, se, cyc, (float(t[-1] + dt - span), float(t[-1] + dt)), span, tq, k))
+        if st != "undecided":
+            break
+    if not fits:
+        need = max(2 * MIN_WINDOWS * L * dt, 2 * MIN_CYCLES_LCO / f if f > 0 else 0.0)
+        out.update(zone_needed=float(need), cycles=cycles_zone,
+                   reason=f"too few cycles in the zone ({cycles_zone:.3g} at {f:.4g} Hz): a zone of "
+                          f"{need:.3g} s would decide")
+        return out
+    st, sig, se, cyc, tf, span, tq, k = fits[-1] if fits[-1][0] != "undecided" else max(fits, key=lambda q: q[5])
+    out.update(status=st, sigma=sig, sigma_err=se, cycles=cyc, t_fit=tf)
+    beat = f", envelope over {k} cycles" if k > 1 else ""
+    text = (f"sigma {sig:+.4g} +- {se:.2g} 1/s over {tf[0]:.4g}-{tf[1]:.4g} s ({cyc:.3g} cycles at {f:.4g} Hz"
+            f"{beat}), amplitude {out['amplitude']:.4g}")
+    if st == "undecided":
+        frac = span / zone
+        if sig != 0 and math.isfinite(se):
+            tneed = span * max((tq * se / abs(sig)) ** (2 / 3), G_MATERIAL / max(abs(sig) * span, 1e-300), 1.0)
+        else:
+            tneed = math.inf
+        if cyc < MIN_CYCLES_LCO and f > 0:
+            tneed = min(tneed, max(span, MIN_CYCLES_LCO / f))
+        need = float(tneed / frac) if math.isfinite(tneed) else math.inf
+        out["zone_needed"] = need
+        text += f"; undecided: a zone of {need:.3g} s would decide"
+    out["reason"] = text
+    return out
+
+
+def verdicts(model: Any, signals: dict[str, np.ndarray], time: np.ndarray,
+             zone_end: float) -> tuple[str, dict[str, dict[str, Any]], str]:
+    """The run's status from every sensor's :func:`sensor_verdict`, the per-sensor verdicts and the
+    one-line reasoning. The zone starts when the external forces end (the whole zone when they end
+    after it). The run's status is the worst sensor's: divergent > undecided > lco > decaying (one
+    growing sensor makes the run divergent; an undecided sensor cannot be called stable)."""
+    names = [s.name for s in model.graph.sensors] or list(signals)[:1]
     t_force = max((f.t_end for f in model.forces), default=time[0])
     t_a = t_force if t_force < zone_end else time[0]
-    sel = (time >= t_a) & (time < zone_end)
-    if sel.sum() < 8:
-        sel = time < zone_end
-    rank = {"decaying": 0, "lco": 1, "divergent": 2}
-    best: str | None = None  # the worst status so far
+    if int(np.sum((time >= t_a) & (time < zone_end))) < 8:
+        t_a = time[0]
+    zone = time < zone_end
+    per: dict[str, dict[str, Any]] = {}
+    best = "decaying"
     texts = []
     for name in names:
-        s = signals[name][sel]
-        if s.size < 8:
-            continue
-        peak = float(np.max(np.abs(signals[name])))
-        quarters = np.array_split(s, 4)
-        A = np.array([0.5 * (q.max() - q.min()) for q in quarters])
-        if peak == 0 or A[3] <= 1e-3 * peak:
-            st = "decaying"
-        else:
-            r43 = A[3] / max(A[2], 1e-300)
-            r32 = A[2] / max(A[1], 1e-300)
-            if r43 > 1.05 and r32 > 1.0:
-                st = "divergent"
-            elif abs(r43 - 1) <= 0.05 and abs(r32 - 1) <= 0.10:
-                st = "lco"
-            else:
-                st = "decaying"
-        tt = time[sel]
-        text = (f"{name}: envelope over {tt[0]:.3g}-{tt[-1]:.3g} s in quarters "
-                f"{', '.join(f'{a:.3g}' for a in A)} -> {st}")
-        rest = float(np.mean(quarters[3]))
-        if st == "decaying" and abs(rest) > 0.01 * peak:
+        sig = signals[name]
+        peak = float(np.max(np.abs(sig[zone]))) if zone.any() else 0.0
+        v = sensor_verdict(sig, time, t_a, zone_end, peak)
+        sel = (time >= t_a) & (time < zone_end)
+        tail = sig[sel][-max(1, int(sel.sum()) // 8):]
+        rest = float(np.mean(tail)) if tail.size else 0.0
+        text = f"{name}: {v['status']}, {v['reason']}"
+        if v["status"] == "decaying" and abs(rest) > 0.01 * peak:
             # hysteresis leaves the structure at rest off its starting position (paper section 3.4)
             text += f", at rest at {rest:.4g} (shifted from 0 by {100 * abs(rest) / peak:.3g} % of the peak)"
+        v["rest"] = rest
+        per[name] = v
         texts.append(text)
-        if best is None or rank[st] > rank[best]:
-            best = st
-    return best or "decaying", "; ".join(texts) if texts else "no sensor signal"
+        if STATUS_RANK[v["status"]] > STATUS_RANK[best]:
+            best = v["status"]
+    return best, per, "; ".join(texts) if texts else "no sensor signal"
+
+
+def classify(model: Any, signals: dict[str, np.ndarray], time: np.ndarray,
+             zone_end: float) -> tuple[str, str]:
+    """The run's status and its reasoning (see :func:`verdicts`)."""
+    st, _, text = verdicts(model, signals, time, zone_end)
+    return st, text

@@ -1,0 +1,102 @@
+"""The run verdict (solvers/diagnostics.sensor_verdict) on synthetic envelopes whose growth rate is
+known exactly, and end to end through ``dynresp run`` on a one-DOF oscillator whose growth rate is
+known in closed form (sigma = -c_eff / (2 m))."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from dynresp_py.solvers.diagnostics import sensor_verdict
+
+DT = 0.002
+T = np.arange(0.0, 13.0, DT)  # forces end at 1 s, a 12 s zone
+T0, T1 = 1.0, 13.0
+W = 2 * np.pi * 4.0
+
+
+def verdict(s: np.ndarray) -> dict:
+    return sensor_verdict(s, T, T0, T1)
+
+
+@pytest.mark.parametrize("sigma", [0.012, 0.05, 0.3, 1.0])
+def test_exponential_growth_is_divergent_with_its_rate(sigma: float) -> None:
+    v = verdict(np.exp(sigma * T) * np.sin(W * T))
+    assert v["status"] == "divergent", v["reason"]
+    assert v["sigma"] == pytest.approx(sigma, abs=3 * v["sigma_err"] + 1e-4)
+
+
+@pytest.mark.parametrize("sigma", [-0.012, -0.05, -0.3])
+def test_exponential_decay_is_decaying_with_its_rate(sigma: float) -> None:
+    v = verdict(np.exp(sigma * T) * np.sin(W * T))
+    assert v["status"] == "decaying", v["reason"]
+    assert v["sigma"] == pytest.approx(sigma, abs=3 * v["sigma_err"] + 1e-4)
+
+
+def test_fast_decay_comes_to_rest() -> None:
+    v = verdict(np.exp(-3.0 * T) * np.sin(W * T))
+    assert v["status"] == "decaying" and "at rest" in v["reason"]
+
+
+def test_growth_after_a_dying_transient() -> None:
+    """A damped mode dies, an unstable one takes over: quarter amplitudes about 122, 24, 13, 21."""
+    s = (126.714 * np.exp(-0.57464 * (T - T0)) * np.sin(2 * np.pi * 6.0 * T)
+         + 2.81332 * np.exp(0.169289 * (T - T0)) * np.sin(W * T))
+    q = [0.5 * np.ptp(c) for c in np.array_split(s[T >= T0], 4)]
+    assert q == pytest.approx([122, 24, 13, 21], rel=1e-3)
+    v = verdict(s)
+    assert v["status"] == "divergent", v["reason"]
+    assert v["sigma"] == pytest.approx(0.169289, rel=0.05)
+
+
+def test_steady_lco_and_with_noise() -> None:
+    v = verdict(0.7 * np.sin(W * T))
+    assert v["status"] == "lco", v["reason"]
+    assert v["amplitude"] == pytest.approx(0.7, rel=1e-3) and v["frequency"] == pytest.approx(4.0, rel=1e-3)
+    rng = np.random.default_rng(1)
+    v = verdict(0.7 * np.sin(W * T) + 0.01 * rng.standard_normal(T.size))
+    assert v["status"] == "lco", v["reason"]
+
+
+def test_two_beating_modes() -> None:
+    """Two modes 0.5 Hz apart: the envelope beats every 2 s; steady beats are an LCO, decaying beats
+    decay, growing beats grow."""
+    for sig, want in [(0.0, "lco"), (-0.05, "decaying"), (0.05, "divergent")]:
+        s = np.exp(sig * T) * (np.sin(W * T) + 0.6 * np.sin(2 * np.pi * 4.5 * T + 0.3))
+        v = verdict(s)
+        assert v["status"] == want, (sig, v["reason"])
+
+
+def test_quasi_periodic_lco() -> None:
+    s = np.sin(W * T) + 0.4 * np.sin(2 * np.pi * 4.0 * math.sqrt(2) * T)
+    assert verdict(s)["status"] == "lco"
+
+
+def test_grow_then_saturate_lco() -> None:
+    amp = 1.0 / (1.0 + 50 * np.exp(-1.2 * (T - T0)))  # grows in the gap, saturates by ~6 s
+    v = verdict(amp * np.sin(W * T))
+    assert v["status"] == "lco", v["reason"]
+    assert v["amplitude"] == pytest.approx(1.0, rel=1e-2)
+
+
+def test_at_rest_on_a_shifted_equilibrium() -> None:
+    s = 0.3 * (1 - np.exp(-2 * (T - T0))) * (T > T0) + np.exp(-2.5 * (T - T0)) * np.sin(W * T) * (T > T0)
+    v = verdict(s)
+    assert v["status"] == "decaying", v["reason"]
+
+
+def test_too_short_a_zone_is_undecided_with_the_zone_that_would_decide() -> None:
+    s = np.exp(0.004 * T) * np.sin(W * T)
+    v = sensor_verdict(s, T, T0, 1.8)  # 3.2 cycles after the forces
+    assert v["status"] == "undecided", v["reason"]
+    assert v["zone_needed"] > 0.8 and math.isfinite(v["zone_needed"])
+    rng = np.random.default_rng(2)
+    v = verdict(s + 0.3 * rng.standard_normal(T.size))  # noise hides a slow growth
+    assert v["status"] == "undecided", v["reason"]
+    assert 12.0 < v["zone_needed"] < math.inf
+    # and the longer zone it asks for does decide
+    t2 = np.arange(0.0, T0 + 1.2 * v["zone_needed"], DT)
+    s2 = np.exp(0.004 * t2) * np.sin(W * t2) + 0.3 * rng.standard_normal(t2.size)
+    assert sensor_verdict(s2, t2, T0, t2[-1] + DT)["status"] == "divergent"
