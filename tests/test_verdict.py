@@ -5,7 +5,11 @@ known in closed form (sigma = -c_eff / (2 m))."""
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
+from pathlib import Path
 
+import h5py
 import numpy as np
 import pytest
 
@@ -100,3 +104,69 @@ def test_too_short_a_zone_is_undecided_with_the_zone_that_would_decide() -> None
     t2 = np.arange(0.0, T0 + 1.2 * v["zone_needed"], DT)
     s2 = np.exp(0.004 * t2) * np.sin(W * t2) + 0.3 * rng.standard_normal(t2.size)
     assert sensor_verdict(s2, t2, T0, t2[-1] + DT)["status"] == "divergent"
+
+
+# --- end to end: a one-DOF oscillator with velocity feedback through a VELO sensor ---------------
+OSC = Path(__file__).parent / "decks_iom" / "osc.dat"
+M, C = 2.0, 4.0  # osc.dat: mass 2, damping 4; the loop adds GAIN G on the velocity: c_eff = C - G
+
+
+def _feedback_deck(tmp_path: Path, gain: float) -> Path:
+    txt = OSC.read_text().replace("SUM,LOOPF,CANCEL,1.0,SPRING,1.0",
+                                  f"SENSOR,V,1,1,VELO\nGAIN,VD,V,{gain}\nSUM,LOOPF,CANCEL,1.0,SPRING,1.0,VD,1.0")
+    p = tmp_path / f"fb{gain}.dat"
+    p.write_text(txt)
+    return p
+
+
+def _dynresp(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "dynresp_py", *args], capture_output=True, text=True)
+
+
+@pytest.mark.parametrize("gain", [3.6, 4.4])
+def test_dynresp_run_finds_the_closed_form_growth_rate(tmp_path: Path, gain: float) -> None:
+    """m x'' + (C - G) x' + k x = 0: the envelope grows at sigma = -(C - G) / (2 m) (-0.1 and +0.1 1/s).
+    The march's error is second order in DT (BDF2 velocity): the computed sigma at DT/2 must be within
+    3x the change from DT to DT/2 (plus 3 standard errors of the fit) of the closed form."""
+    exact = -(C - gain) / (2 * M)
+    deck = _feedback_deck(tmp_path, gain)
+    sig = {}
+    for dt in (0.002, 0.001):
+        out = tmp_path / f"r{dt}.h5"
+        cp = _dynresp("run", str(deck), "-o", str(out), "--set", f"TIMEF.1.DT={dt}")
+        assert cp.returncode == 0, cp.stderr
+        with h5py.File(out, "r") as f:
+            want = "divergent" if exact > 0 else "decaying"
+            assert f.attrs["status"] == want, f.attrs["status_reason"]
+            assert "sigma" in str(f.attrs["status_reason"])
+            e = f["envelope/X"].attrs
+            sig[dt] = (float(e["sigma"]), float(e["sigma_err"]))
+            assert float(e["frequency"]) == pytest.approx(np.sqrt(400 / M - exact**2) / (2 * np.pi), rel=1e-2)
+        assert "sigma" in cp.stdout.splitlines()[2]  # the status line says why
+    (s1, _), (s2, se2) = sig[0.002], sig[0.001]
+    assert abs(s2 - exact) < abs(s1 - exact)  # the error falls with DT
+    assert abs(s2 - exact) <= 3 * abs(s1 - s2) + 3 * se2
+
+
+def test_early_stop_marks_the_stop_and_keeps_what_was_marched(tmp_path: Path) -> None:
+    """c_eff = -4: sigma = +1 1/s. With TIMEF DIVLIM 100 the march stops once X exceeds 100x its peak
+    over the forced part; the samples marched are those of the full run (the march is causal), the
+    rest are 0 and marked."""
+    deck = _feedback_deck(tmp_path, 8.0)
+    full = tmp_path / "full.h5"
+    stop = tmp_path / "stop.h5"
+    assert _dynresp("run", str(deck), "-o", str(full), "--set", "TIMEF.1.DIVLIM=1e30").returncode == 0
+    cp = _dynresp("run", str(deck), "-o", str(stop), "--set", "TIMEF.1.DIVLIM=100")
+    assert cp.returncode == 0, cp.stderr
+    assert "early stop" in cp.stdout
+    with h5py.File(full, "r") as f, h5py.File(stop, "r") as g:
+        assert f.attrs["status"] == "divergent" and g.attrs["status"] == "divergent"
+        assert "stop_time" not in f.attrs
+        n = int(g.attrs["stop_index"])
+        t = g["time"][()]
+        assert g.attrs["stop_time"] == t[n] and t[n] < 10.0
+        x, xf = g["signals/X"][()], f["signals/X"][()]
+        assert np.all(np.isfinite(x)) and np.all(x[n:] == 0) and np.all(g["stopped"][()] == (np.arange(t.size) >= n))
+        np.testing.assert_allclose(x[:n], xf[:n], rtol=0, atol=1e-12 * np.abs(xf[:n]).max())
+        forced = np.abs(xf[t <= 0.3]).max()
+        assert np.abs(x[n - 1]) > 100 * forced >= np.abs(x[: n - 1]).max()  # stopped at the first crossing

@@ -147,6 +147,9 @@ declare(CardSpec(
         Field("TW0", "real", default=0.0, doc="start time, s"),
         Field("TWF", "real", doc="end time, s (exclusive)"),
         Field("DT", "real", doc="time step, s", check=positive),
+        Field("DIVLIM", "real", default=1.0e6, check=positive,
+              doc="early stop: the march stops (status divergent) once a sensor exceeds DIVLIM times its "
+                  "peak over the forced part (dimensionless)"),
     ),
     key=("SID",), group="time", example="TIMEF,1,0.0,4.096,0.001",
 ))

@@ -49,6 +49,28 @@ def write_result(res: Any, path: str | os.PathLike[str]) -> None:
         f.attrs["deck"] = str(res.deck)
         f.attrs["zone_end"] = res.zone_end
         f.attrs["sensors"] = ",".join(res.sensors)
+        f.attrs["status_reason"] = str(getattr(res, "status_reason", "") or res.diagnostics.get("status_reasoning", ""))
+        env = getattr(res, "envelope", {}) or {}
+        zn = [e.get("zone_needed", np.nan) for e in env.values() if e.get("status") == "undecided"]
+        if res.status == "undecided" and zn:
+            f.attrs["zone_needed"] = float(np.nanmax(zn))
+        stop = int(getattr(res, "stop_index", -1))
+        if stop >= 0:
+            f.attrs["stop_time"] = float(res.time[stop])
+            f.attrs["stop_index"] = stop
+            mask = np.zeros(res.time.size, dtype=bool)
+            mask[stop:] = True
+            f.create_dataset("stopped", data=mask)
+        if env:
+            eg = f.create_group("envelope")
+            for name, e in env.items():
+                gg = eg.create_group(name.upper())
+                for k in ("status", "sigma", "sigma_err", "cycles", "amplitude", "frequency", "zone_needed",
+                          "rest", "reason"):
+                    if k in e:
+                        gg.attrs[k] = _attr(e[k])
+                tf = e.get("t_fit", (np.nan, np.nan))
+                gg.attrs["t_fit_start"], gg.attrs["t_fit_end"] = float(tf[0]), float(tf[1])
         if res.overrides:
             f.attrs["overrides"] = ";".join(f"{k}={v}" for k, v in res.overrides.items())
         d = f.create_group("diagnostics")
@@ -87,4 +109,8 @@ def read_result(path: str | os.PathLike[str]) -> Any:
             static=dict(f["static"].attrs) if "static" in f else {},
             loop_signals={k: (str(v.attrs.get("x_signal", "x")), str(v.attrs.get("y_signal", "y")))
                           for k, v in f["loops"].items()},
+            envelope={k: {a: (str(x) if isinstance(x, str | bytes) else float(x)) for a, x in v.attrs.items()}
+                      for k, v in f["envelope"].items()} if "envelope" in f else {},
+            status_reason=str(f.attrs.get("status_reason", "")),
+            stop_index=int(f.attrs.get("stop_index", -1)),
         )

@@ -99,15 +99,18 @@ def _pk_roots(model: Any) -> list[tuple[float, float, float]] | None:
 
 
 def run_diagnostics(model: Any, lb: Any, sigs: np.ndarray, prog: Any, y_reb: np.ndarray, xi: np.ndarray,
-                    stats: dict[str, int], core: dict[str, Any]) -> dict[str, Any]:
+                    stats: dict[str, int], core: dict[str, Any], stop: int = -1) -> dict[str, Any]:
     """closure_residual, tail_ratio (both dimensionless, relative to the peak) and the run's warnings.
 
     ``sigs`` (N, S) the marched signals (columns in ``prog.names`` order), ``y_reb`` (N, ns) the sensor
     signals rebuilt from the final frequency-domain solution, ``xi`` (N, n) the modal response (the
     tail ratio's channels when the deck has no sensor), ``stats`` the march's iteration counts and
-    ``core`` the verdict of :func:`core_stability`.
+    ``core`` the verdict of :func:`core_stability`. After an early stop at sample ``stop`` (>= 0) both
+    figures are taken over the samples marched (0 .. stop - 1) and the window warnings are not given.
     """
     g = model.graph
+    if stop >= 0:
+        sigs, y_reb, xi = sigs[:stop], y_reb[:stop], xi[:stop]
     warnings: list[str] = []
     closure = 0.0
     for k, s in enumerate(g.sensors):
@@ -123,11 +126,11 @@ def run_diagnostics(model: Any, lb: Any, sigs: np.ndarray, prog: Any, y_reb: np.
         pk = np.max(np.abs(chans[:, j]))
         if pk > 0:
             tail = max(tail, float(np.max(np.abs(chans[N - tail_n:, j])) / pk))
-    if tail > TAIL_WARN:
+    if tail > TAIL_WARN and stop < 0:
         warnings.append(f"the response has not decayed by the end of the window (tail_ratio {tail:.3g} > "
                         f"{TAIL_WARN}): lengthen TIMEF TWF, or stiffen the fictitious spring for the decay zone "
                         "after the SWITCH; the FFT wraps what has not decayed around to the start")
-    if closure > 1e-2:
+    if closure > 1e-2 and stop < 0:
         warnings.append(f"closure residual {closure:.3g}: the marched loop and the frequency-domain rebuild "
                         "disagree (window too short, or an acausal linear block)")
     if stats.get("unconverged_steps", 0):

@@ -18,6 +18,7 @@ condition, window, sensors, actuators and force DOFs reuse it (``LinearBlockCach
 from __future__ import annotations
 
 import hashlib
+import math
 import time as _time
 from collections import OrderedDict
 from dataclasses import dataclass
@@ -233,12 +234,16 @@ def run_model(model: Model, cache: LinearBlockCache | None = None, check_core: b
     prog = compile_graph(g)
     reset_users(prog)
     apply_preloads(prog, g, w.t0)
+    divlim = _divergence_limit(model)
+    t_force = max((f.t_end for f in model.forces), default=time[0])
+    forced_end = int(np.searchsorted(time, t_force, side="right"))
     if g.actuators:
-        u, sigs, stats = march(yl, lb.h, prog, time, orders=lb.orders)
+        u, sigs, stats = march(yl, lb.h, prog, time, orders=lb.orders, divlim=divlim, forced_end=forced_end)
     else:  # no loop (a deck with signals must have an ACTUATOR: build_graph checks it)
         u = np.zeros((N, 0))
         sigs = np.zeros((N, len(prog.names)))
-        stats = {"max_iterations": 0, "unconverged_steps": 0}
+        stats = {"max_iterations": 0, "unconverged_steps": 0, "stop_index": -1}
+    stop = int(stats.get("stop_index", -1))
     if not np.all(np.isfinite(sigs)):
         bad = int(np.nonzero(~np.all(np.isfinite(sigs), axis=1))[0][0])
         raise NumericalCheckError(f"the march produced NaN or Inf at t = {time[bad]:.6g} s (the response grew "
@@ -255,10 +260,21 @@ def run_model(model: Model, cache: LinearBlockCache | None = None, check_core: b
     zone_end = min(switch_times) if switch_times else time[-1] + w.dt
     in_zone = time < zone_end
     loops = {name: (signals[x][in_zone], signals[y][in_zone]) for name, x, y in model.loops}
-    diag = diagnostics.run_diagnostics(model, lb, sigs, prog, y_reb, xi, stats, core)
+    diag = diagnostics.run_diagnostics(model, lb, sigs, prog, y_reb, xi, stats, core, stop=stop)
     warnings += diag.pop("warnings")
-    status, reasoning = diagnostics.classify(model, signals, time, zone_end)
+    judged_end = min(zone_end, float(time[stop])) if stop >= 0 else zone_end
+    status, per_sensor, reasoning = diagnostics.verdicts(model, signals, time, judged_end)
+    stop_time = math.nan
+    if stop >= 0:
+        stop_time = float(time[stop])
+        status = "divergent"
+        reasoning = (f"early stop at t = {stop_time:.6g} s: a sensor exceeded {divlim:g} x its peak over the "
+                     f"forced part (TIMEF DIVLIM); " + reasoning)
+        warnings.append(f"the march stopped at t = {stop_time:.6g} s (the response diverged); the samples "
+                        "from there on are 0 (diagnostics stop_index)")
     diag["status_reasoning"] = reasoning
+    diag["stop_index"] = stop
+    diag["stop_time"] = stop_time
     diag["wall_time"] = _time.perf_counter() - t_start
     static = {}
     if prog.static_values is not None:
@@ -267,4 +283,15 @@ def run_model(model: Model, cache: LinearBlockCache | None = None, check_core: b
                   diagnostics=diag, velocity=model.velocity, density=model.density, dt=w.dt,
                   deck=model.deck.path, warnings=warnings, sensors=[s.name for s in g.sensors],
                   zone_end=float(zone_end), static=static, overrides=dict(model.deck.overrides),
-                  loop_signals={name: (x, y) for name, x, y in model.loops})
+                  loop_signals={name: (x, y) for name, x, y in model.loops}, envelope=per_sensor,
+                  status_reason=reasoning, stop_index=stop)
+
+
+def _divergence_limit(model: Model) -> float | None:
+    """TIMEF DIVLIM (default 1e6): the early-stop limit, a multiple of each sensor's peak over the forced
+    part. 1e6 lies far above any bounded response a pulse leaves (an LCO set by a freeplay gap from a
+    pulse 1e-3 of its size is 1e3) and far below overflow: a divergent response crosses it a few
+    e-folding times (ln 1e6 = 14) after the forces end."""
+    tf = model.deck.all("TIMEF") if model.deck is not None else []
+    v = tf[0].get("DIVLIM") if tf else None
+    return float(v) if v is not None else 1.0e6

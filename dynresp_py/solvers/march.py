@@ -160,7 +160,8 @@ def _python_leaf(prog: Program) -> Callable[..., None]:
 
 def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: float = 1e-11,
           maxit: int = 25, leaf: int = LEAF,
-          orders: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
+          orders: np.ndarray | None = None, divlim: float | None = None,
+          forced_end: int = 0) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
     """March the loop over the window.
 
     ``yl`` (N, ns): the sensors' displacement response to the external forces; ``h`` (N, ns, na):
@@ -168,6 +169,11 @@ def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: f
     ``orders`` (ns,): 0 DISP, 1 VELO, 2 ACCE (default all 0): a derivative sensor is the BDF2
     derivative of its marched displacement. Returns ``u`` (N, na) actuator inputs, ``sigs``
     (N, S) every signal (increments when preloaded) and iteration statistics.
+
+    Early stop: with ``divlim``, once a sensor's displacement exceeds ``divlim`` times its peak over
+    the forced part (samples 0 .. ``forced_end`` - 1), checked after every leaf of steps, the march
+    stops: the statistics hold ``stop_index`` (the first sample not marched; -1 when it ran to the
+    end) and ``u`` and ``sigs`` are 0 from there on.
     """
     N, ns = yl.shape
     na = h.shape[2]
@@ -193,6 +199,18 @@ def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: f
     while top < N:
         top *= 2
     cache: dict[int, np.ndarray] = {}
+    state = {"stop": -1, "limit": None}
+
+    def check(lo: int, hi: int) -> None:
+        """Early stop after the leaf lo..hi-1 (see the docstring)."""
+        if divlim is None or hi <= forced_end or forced_end <= 0:
+            return
+        if state["limit"] is None:
+            fpk = np.max(np.abs(xh[:forced_end]), axis=0)
+            state["limit"] = np.where(fpk > 0, divlim * fpk, np.inf)
+        over = np.abs(xh[max(lo, forced_end):hi]) > state["limit"]
+        if over.any():
+            state["stop"] = max(lo, forced_end) + int(np.nonzero(over.any(axis=1))[0][0]) + 1
 
     def spectrum(L: int) -> np.ndarray:
         if L not in cache:
@@ -203,14 +221,15 @@ def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: f
         return cache[L]
 
     def solve(lo: int, hi: int) -> None:
-        if lo >= N:
+        if lo >= N or state["stop"] >= 0:
             return
         if hi - lo <= leaf:
             leaf_fn(lo, min(hi, N))
+            check(lo, min(hi, N))
             return
         mid = (lo + hi) // 2
         solve(lo, mid)
-        if mid < N:
+        if mid < N and state["stop"] < 0:
             L = hi - lo
             Hs = spectrum(L)
             U = np.fft.rfft(u[lo:mid], n=L, axis=0)
@@ -223,4 +242,8 @@ def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: f
         solve(mid, hi)
 
     solve(0, top)
-    return u, sigs, {"max_iterations": int(stats[0]), "unconverged_steps": int(stats[1])}
+    stop = int(state["stop"])
+    if stop >= 0:
+        u[stop:] = 0.0
+        sigs[stop:] = 0.0
+    return u, sigs, {"max_iterations": int(stats[0]), "unconverged_steps": int(stats[1]), "stop_index": stop}
