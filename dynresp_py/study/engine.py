@@ -31,7 +31,7 @@ from typing import Any
 
 from ..errors import DynrespError, Interrupted
 from .spec import Boundary, Point, StudySpec, bisection_steps
-from .worker import RunRecord, linear_group, run_batch
+from .worker import WINDOW_KEY, RunRecord, linear_group, run_batch
 
 log = logging.getLogger("dynresp.study")
 
@@ -145,10 +145,12 @@ def _request(point: Point, extra: dict[str, Any] | None = None) -> RunRequest:
 
 
 def classify(rec: RunRecord, unstable: tuple[str, ...]) -> str:
-    """``error`` for a failed run, else ``unstable`` when its status is in ``unstable``, else ``stable``."""
+    """``error`` for a failed run, else ``unstable`` when its status is in ``unstable`` or is
+    ``undecided`` (the safe side: the bisection re-runs an undecided run with a longer window before
+    it uses it), else ``stable``."""
     if rec.error:
         return "error"
-    return "unstable" if rec.status in unstable else "stable"
+    return "unstable" if rec.status in unstable or rec.status == "undecided" else "stable"
 
 
 def grid_process(point: Point) -> ProcessGen:
@@ -188,6 +190,21 @@ def boundary_process(point: Point, b: Boundary) -> ProcessGen:
         step += 1
         return c
 
+    def settle(role: str, v: float, r: RunRequest, rec: RunRecord,
+               todo: int) -> Generator[tuple[list[RunRequest], int], list[RunRecord], tuple[str, RunRecord]]:
+        """Record a run; an ``undecided`` one is re-run with a window 2x, 4x, ... longer (up to
+        ``b.max_window``); the last run made decides (still undecided: unstable)."""
+        c = record(role, v, r, rec)
+        scale = 2.0
+        while (not rec.error and rec.status == "undecided" and "undecided" not in b.unstable
+               and scale <= b.max_window * (1 + 1e-12)):
+            r = _request(point, {f: v, WINDOW_KEY: scale})
+            (rec,) = yield [r], todo
+            c = record("retry", v, r, rec)
+            notes.append(f"{f}={_fmt(v)} undecided, re-run with a {scale:g}x window: {rec.status or 'error'}")
+            scale *= 2.0
+        return c, rec
+
     def failed(v: float, rec: RunRecord) -> PointResult:
         notes.append(f"run at {f}={_fmt(v)} failed: {rec.error}")
         res.note = "; ".join(notes)
@@ -200,8 +217,8 @@ def boundary_process(point: Point, b: Boundary) -> ProcessGen:
     lo, hi = b.low, b.high
     rlo, rhi = req(lo), req(hi)
     reclo, rechi = yield [rlo, rhi], remaining(lo, hi)
-    clo = record("low", lo, rlo, reclo)
-    chi = record("high", hi, rhi, rechi)
+    clo, reclo = yield from settle("low", lo, rlo, reclo, remaining(lo, hi))
+    chi, rechi = yield from settle("high", hi, rhi, rechi, remaining(lo, hi))
     if clo == "error":
         return failed(lo, reclo)
     if chi == "error":
@@ -236,7 +253,7 @@ def boundary_process(point: Point, b: Boundary) -> ProcessGen:
             lo = new
             r = req(lo)
             (reclo,) = yield [r], remaining(lo, hi)
-            clo = record("widen-low", lo, r, reclo)
+            clo, reclo = yield from settle("widen-low", lo, r, reclo, remaining(lo, hi))
             if clo == "error":
                 return failed(lo, reclo)
             notes.append(f"low widened to {_fmt(lo)}")
@@ -248,7 +265,7 @@ def boundary_process(point: Point, b: Boundary) -> ProcessGen:
             hi = new
             r = req(hi)
             (rechi,) = yield [r], remaining(lo, hi)
-            chi = record("widen-high", hi, r, rechi)
+            chi, rechi = yield from settle("widen-high", hi, r, rechi, remaining(lo, hi))
             if chi == "error":
                 return failed(hi, rechi)
             notes.append(f"high widened to {_fmt(hi)}")
@@ -256,7 +273,7 @@ def boundary_process(point: Point, b: Boundary) -> ProcessGen:
         mid = lo + 0.5 * (hi - lo)
         r = req(mid)
         (rec,) = yield [r], remaining(lo, hi) - 1
-        c = record("bisect", mid, r, rec)
+        c, rec = yield from settle("bisect", mid, r, rec, remaining(lo, hi) - 1)
         if c == "error":
             return failed(mid, rec)
         if c == "unstable":

@@ -21,12 +21,15 @@ import yaml
 
 from ..errors import DeckError
 
-STATUSES = ("decaying", "lco", "divergent")
+STATUSES = ("decaying", "lco", "divergent", "undecided")
 """Every status a run can have (``dynresp run``'s ``status`` attribute)."""
 
 _TOP_KEYS = ("deck", "set", "series", "grid", "boundary", "jobs", "scheduler", "output")
 _SERIES_KEYS = ("name", "deck", "set")
-_BOUNDARY_KEYS = ("field", "low", "high", "tol", "unstable", "widen", "min", "max")
+_BOUNDARY_KEYS = ("field", "low", "high", "tol", "unstable", "widen", "min", "max", "max_window")
+DEFAULT_MAX_WINDOW = 4.0
+"""An ``undecided`` run is re-run with its window (TIMEF and every SWITCH time, from TW0) 2x, 4x, ...
+longer, up to this factor; still undecided, it counts as unstable."""
 DEFAULT_MAX_WIDEN = 4
 
 
@@ -47,7 +50,9 @@ class Boundary:
     ``tol`` is the largest width of the final bracket, in the field's units. A run is
     unstable when its status is in ``unstable``. ``widen`` is the number of times a
     wrong end may be moved outward (0: report it in ``/points/note`` instead); each
-    move goes by the original width times 2**k, never past ``min`` / ``max``.
+    move goes by the original width times 2**k, never past ``min`` / ``max``. A run whose
+    status is ``undecided`` (and ``undecided`` not in ``unstable``) is re-run with its window
+    2x, 4x, ... longer up to ``max_window`` times; still undecided, it counts as unstable.
     """
 
     field: str
@@ -58,6 +63,7 @@ class Boundary:
     widen: int = 0
     min: float | None = None
     max: float | None = None
+    max_window: float = DEFAULT_MAX_WINDOW
 
     def steps(self) -> int:
         """Bisection steps after the two end checks, for an unwidened bracket."""
@@ -137,6 +143,7 @@ class StudySpec:
                 "field": self.boundary.field, "low": self.boundary.low, "high": self.boundary.high,
                 "tol": self.boundary.tol, "unstable": list(self.boundary.unstable),
                 "widen": self.boundary.widen, "min": self.boundary.min, "max": self.boundary.max,
+                **({} if self.boundary.max_window == DEFAULT_MAX_WINDOW else {"max_window": self.boundary.max_window}),
             },
         }
         return json.dumps(doc, sort_keys=True)
@@ -362,7 +369,11 @@ def load_study(path: str | os.PathLike[str], output: str | None = None) -> Study
             if fld in s.set:
                 who = f"series {s.name!r}" if s.name else "set"
                 raise ctx.error("boundary.field", f"{fld} is also fixed by {who}")
-        boundary = Boundary(fld, low, high, tol, uns_t, widen, bmin, bmax)
+        mw = DEFAULT_MAX_WINDOW if rb.get("max_window") is None else _real(ctx, "boundary.max_window",
+                                                                            rb["max_window"])
+        if mw < 1:
+            raise ctx.error("boundary.max_window", f"must be >= 1 (1: no longer re-run), got {mw:g}")
+        boundary = Boundary(fld, low, high, tol, uns_t, widen, bmin, bmax, mw)
 
     jobs = doc.get("jobs")
     if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
@@ -398,5 +409,6 @@ def spec_from_canonical(text: str, source: str, output: str) -> StudySpec:
               for s in doc["series"]]
     b = doc.get("boundary")
     boundary = None if b is None else Boundary(b["field"], b["low"], b["high"], b["tol"],
-                                               tuple(b["unstable"]), b["widen"], b["min"], b["max"])
+                                               tuple(b["unstable"]), b["widen"], b["min"], b["max"],
+                                               float(b.get("max_window", DEFAULT_MAX_WINDOW)))
     return StudySpec(os.path.abspath(source), series, dict(doc["grid"]), boundary, None, None, output, {})

@@ -8,7 +8,11 @@ Layout (P points, R runs, S steps):
   number in the whole study (a shard holds a subset).
 * ``/runs/series``, ``/runs/deck``, ``/runs/FIELD`` for every overridden field (NaN or
   ``""`` where a run does not override it), ``/runs/status``, ``/runs/classification``,
-  ``/runs/peak``, ``/runs/wall_time`` (s), ``/runs/error`` (R,). Rows are in the order
+  ``/runs/peak``, ``/runs/wall_time`` (s), ``/runs/error`` (R,), and for every SENSOR NAME of
+  any run ``/runs/envelope/NAME/amplitude`` (final envelope amplitude, the sensor's units),
+  ``.../frequency`` (dominant, Hz) and ``.../sigma`` (envelope growth rate, 1/s) (NaN where a
+  run has no such sensor or failed). A run re-made with a longer window (``undecided``) has
+  the column ``WINDOW_SCALE`` (the factor). Rows are in the order
   the points first use them, so that a merged or resumed study writes the same rows.
 * ``/steps/point``, ``/steps/step``, ``/steps/role``, ``/steps/value``, ``/steps/run``
   (row in ``/runs``), ``/steps/classification`` (S,): every run each point used, with
@@ -35,7 +39,7 @@ from ..errors import DeckError
 from ..fileio import atomic_h5
 from .engine import PointResult, RunStore, classify, run_key
 from .spec import Point, StudySpec
-from .worker import RunRecord
+from .worker import SENSOR_FIGURES, RunRecord
 
 FORMAT = "dynresp-study 1"
 _STR = h5py.string_dtype("utf-8")
@@ -131,6 +135,16 @@ def write_result(path: str, spec: StudySpec, points: list[Point], results: dict[
         _write(g, "peak", np.array([r.peak for r in runs], dtype=np.float64))
         _write(g, "wall_time", np.array([r.wall for r in runs], dtype=np.float64))
         _write(g, "error", np.array([r.error for r in runs], dtype=object))
+        names: dict[str, None] = {}
+        for r in runs:
+            names.update(dict.fromkeys(r.sensors))
+        if names:
+            eg = g.create_group("envelope")
+            for nm in names:
+                sg = eg.create_group(nm)
+                for fig in SENSOR_FIGURES:
+                    _write(sg, fig, np.array([r.sensors.get(nm, {}).get(fig, math.nan) for r in runs],
+                                             dtype=np.float64))
 
         steps = [(p.index, s) for p in points for s in results[p.index].steps]
         g = h.create_group("steps")
@@ -165,11 +179,15 @@ def _records(g: h5py.Group) -> list[RunRecord]:
     status, peak = col("status"), g["peak"][()]
     wall, err = g["wall_time"][()], col("error")
     fcols = {k: col(k) for k in fields}
+    env = {nm: {fig: sg[fig][()] for fig in SENSOR_FIGURES if fig in sg}
+           for nm, sg in g["envelope"].items()} if "envelope" in g else {}
     recs = []
     for i in range(n):
         ov = {k: fcols[k][i] for k in fields if fcols[k][i] is not None}
+        sensors = {nm: {fig: float(v[i]) for fig, v in figs.items()} for nm, figs in env.items()
+                   if not all(math.isnan(float(v[i])) for v in figs.values())}
         recs.append(RunRecord(series[i] or "", decks[i] or "", ov, status[i] or "", float(peak[i]),
-                              float(wall[i]), err[i] or ""))
+                              float(wall[i]), err[i] or "", sensors))
     return recs
 
 

@@ -21,7 +21,7 @@ import math
 import threading
 import time
 import traceback
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import DynrespError
@@ -34,13 +34,23 @@ NONLINEAR_CARDS = frozenset({
 })
 
 
+WINDOW_KEY = "WINDOW_SCALE"
+"""The override a study adds to re-run an ``undecided`` run with a longer window: the runner scales
+TIMEF TWF and every SWITCH TOFF from TW0 by this factor (not a deck field)."""
+
+SENSOR_FIGURES = ("amplitude", "frequency", "sigma")
+"""What a run record keeps of every sensor: the final envelope amplitude (the sensor's units), the
+dominant frequency (Hz) over the end of the simulation zone and the envelope's growth rate (1/s)."""
+
+
 @dataclass
 class RunRecord:
     """One run made: its identity, outcome and cost.
 
-    ``status`` is ``decaying``, ``lco`` or ``divergent`` (``error`` when it failed, with
-    the message in ``error``); ``peak`` is the largest magnitude of the first SENSOR
-    over the window (NaN when there is none or the run failed); ``wall`` is seconds.
+    ``status`` is ``decaying``, ``lco``, ``divergent`` or ``undecided`` (``error`` when it
+    failed, with the message in ``error``); ``peak`` is the largest magnitude of the first
+    SENSOR over the window (NaN when there is none or the run failed); ``wall`` is seconds;
+    ``sensors`` maps every SENSOR name to its :data:`SENSOR_FIGURES`.
     """
 
     series: str
@@ -50,6 +60,7 @@ class RunRecord:
     peak: float
     wall: float
     error: str = ""
+    sensors: dict[str, dict[str, float]] = field(default_factory=dict)
 
     @classmethod
     def failure(cls, series: str, deck: str, overrides: dict[str, Any], error: str,
@@ -93,7 +104,9 @@ def run_batch(runner: Any, items: list[tuple[str, str, str, dict[str, Any]]]) ->
         try:
             got = runner(deck, ov, cache)
             status, peak = (got.status, got.peak) if hasattr(got, "status") else got
-            out.append(RunRecord(series, label, ov, str(status), float(peak), time.perf_counter() - t0))
+            sensors = dict(getattr(got, "sensors", {}) or {})
+            out.append(RunRecord(series, label, ov, str(status), float(peak), time.perf_counter() - t0,
+                                 sensors=sensors))
         except Exception as e:  # noqa: BLE001 - every failure is recorded, the study goes on
             out.append(RunRecord.failure(series, label, ov, _error_text(e), time.perf_counter() - t0))
     return out
@@ -154,13 +167,19 @@ class IOMRunner:
             blk = cache["iom-linear-blocks"] = LinearBlockCache(maxsize=self.max_blocks)
         return blk
 
-    def __call__(self, deck: str, overrides: dict[str, Any], cache: dict[str, Any]) -> tuple[str, float]:
-        """One run: (status, peak |first SENSOR| over the window, NaN without a sensor)."""
+    def __call__(self, deck: str, overrides: dict[str, Any], cache: dict[str, Any]) -> RunOutcome:
+        """One run: status, peak |first SENSOR| over the window (NaN without a sensor) and every
+        sensor's envelope figures. With :data:`WINDOW_KEY` the window is scaled (see there)."""
         import numpy as np
 
         import dynresp_py as dr
 
-        d = dr.load_deck(deck, overrides=overrides)
+        ov = dict(overrides)
+        scale = ov.pop(WINDOW_KEY, None)
+        d = dr.load_deck(deck, overrides=ov)
+        if scale is not None:
+            ov.update(scaled_window(d, float(scale)))
+            d = dr.load_deck(deck, overrides=ov)
         res = dr.run(d, cache=self._block_cache(cache))
         name = first_sensor(d)
         peak = math.nan
@@ -168,4 +187,29 @@ class IOMRunner:
             sig = res.signals.get(name)
             if sig is not None and len(sig):
                 peak = float(np.max(np.abs(np.asarray(sig))))
-        return str(res.status), peak
+        sensors = {k: {f: float(e.get(f, math.nan)) for f in SENSOR_FIGURES} for k, e in res.envelope.items()}
+        return RunOutcome(str(res.status), peak, sensors)
+
+
+@dataclass
+class RunOutcome:
+    """What :class:`IOMRunner` returns: the status, the peak and the per-sensor figures."""
+
+    status: str
+    peak: float
+    sensors: dict[str, dict[str, float]]
+
+
+def scaled_window(deck: Any, scale: float) -> dict[str, float]:
+    """Overrides that make the deck's window ``scale`` times longer: TIMEF TWF and every SWITCH TOFF
+    moved away from TW0 by that factor (the simulation zone and the decay zone both lengthen)."""
+    out: dict[str, float] = {}
+    tf = deck.all("TIMEF")
+    if not tf:
+        return out
+    c = tf[0]
+    t0, t1 = float(c["TW0"]), float(c["TWF"])
+    out[f"TIMEF.{c['SID']}.TWF"] = t0 + scale * (t1 - t0)
+    for sw in deck.all("SWITCH"):
+        out[f"SWITCH.{str(sw['NAME']).upper()}.TOFF"] = t0 + scale * (float(sw["TOFF"]) - t0)
+    return out
