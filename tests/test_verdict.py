@@ -170,3 +170,52 @@ def test_early_stop_marks_the_stop_and_keeps_what_was_marched(tmp_path: Path) ->
         np.testing.assert_allclose(x[:n], xf[:n], rtol=0, atol=1e-12 * np.abs(xf[:n]).max())
         forced = np.abs(xf[t <= 0.3]).max()
         assert np.abs(x[n - 1]) > 100 * forced >= np.abs(x[: n - 1]).max()  # stopped at the first crossing
+
+
+# --- boundary checks: with a linear element the time-marching boundary is the linear flutter speed --
+ROOT = Path(__file__).parent.parent
+
+
+def _fine_flutter(tmp_path: Path, deck: Path, flfact: str) -> float:
+    """The flutter speed of ``deck`` on the airspeed list ``flfact`` (its FLFACT card replaced)."""
+    import re
+
+    import dynresp_py as dr
+
+    txt = re.sub(r"INCLUDE\s*'([^']+)'", lambda m: f"INCLUDE '{deck.parent / m.group(1)}'", deck.read_text())
+    txt = re.sub(r"^FLFACT.*$", flfact, txt, flags=re.M)
+    p = tmp_path / deck.name
+    p.write_text(txt)
+    v = dr.flutter(p).flutter_speed
+    assert v is not None
+    return float(v)
+
+
+def _bisect(tmp_path: Path, deck: Path, low: float, high: float, tol: float, extra: str = "") -> tuple[float, float]:
+    from dynresp_py.study import run_study
+
+    y = tmp_path / "b.yaml"
+    y.write_text(f"deck: {deck}\n{extra}boundary: {{field: AERO.V, low: {low}, high: {high}, tol: {tol}}}\n"
+                 "jobs: 1\noutput: b.h5\n")
+    out = run_study(str(y), plot=False)
+    (r,) = out.results.values()
+    assert r.complete and np.isfinite(r.boundary), r.note
+    return r.stable, r.unstable
+
+
+def test_linear_missile_fin_bracket_holds_the_g_method_flutter_speed(tmp_path: Path) -> None:
+    """The `linear` series of decks/missile_fin/study.yaml (80-160 m/s, tol 0.5): its bracket must hold
+    the g-method flutter speed of decks/missile_fin/flutter.dat (150.19 m/s)."""
+    vf = _fine_flutter(tmp_path, ROOT / "decks" / "missile_fin" / "flutter.dat", "FLFACT,2,149.0,THRU,151.5,51")
+    assert vf == pytest.approx(150.19, abs=0.01)
+    lo, hi = _bisect(tmp_path, ROOT / "decks" / "missile_fin" / "fin_linear.dat", 80.0, 160.0, 0.5)
+    assert hi - lo <= 0.5 and lo <= vf <= hi
+
+
+def test_linear_section_bisected_to_2_cm_per_s_holds_the_pk_flutter_speed(tmp_path: Path) -> None:
+    """decks/section/section_linear.dat bisected to a 0.02 m/s bracket holds the p-k flutter speed of
+    decks/section/flutter.dat (68.18 m/s), found on a 0.005 m/s airspeed grid."""
+    vf = _fine_flutter(tmp_path, ROOT / "decks" / "section" / "flutter.dat", "FLFACT,10,67.5,THRU,69.0,301")
+    assert vf == pytest.approx(68.18, abs=0.01)
+    lo, hi = _bisect(tmp_path, ROOT / "decks" / "section" / "section_linear.dat", 67.0, 69.5, 0.02)
+    assert hi - lo <= 0.02 and lo <= vf <= hi
