@@ -303,7 +303,7 @@ def test_success_exit_0_replaces_output(tmp_path: Path) -> None:
     assert code == 0, se
     assert "Traceback" not in se and "written" in so
     with h5py.File(out, "r") as f:
-        assert f["signals/X"].shape == (1000,) and f.attrs["status"] in ("decaying", "lco", "divergent")
+        assert f["signals/X"].shape == (1000,) and f.attrs["status"] in ("decaying", "lco", "divergent", "undecided")
         assert "GAIN.SPRING.K" in f.attrs["overrides"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["deck.dat", "out.h5"]   # no temporary left
 

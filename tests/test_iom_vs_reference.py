@@ -90,9 +90,14 @@ def test_linear_case_decays() -> None:
 def test_hardening_reaches_the_reference_limit_cycle() -> None:
     """Above the linear flutter speed (75 m/s = 1.1 U_F) the hardening actuator limits the
     flutter to a limit cycle: same amplitude as the reference (measured 6.3e-5 relative; held to
-    2e-4, the acceptance limit is 1 %), status 'lco'."""
+    2e-4, the acceptance limit is 1 %). The deck's 2.4 s zone is too short for the verdict (the
+    envelope still drifts, sigma +0.06 +- 0.04 1/s: 'undecided', naming a longer zone); a 6.5 s
+    zone decides 'lco'."""
     res, ref = iom("hardening", MS.DT), reference("hardening", MS.DT)
-    assert res.status == "lco"
+    assert res.status == "undecided" and 2.4 < res.envelope["TH"]["zone_needed"] < 6.5
+    long = dr.run(str(SECTION_DIR / MS.CASES["hardening"]["deck"]),
+                  overrides={"TIMEF.1.DT": MS.DT, "SWITCH.SW.TOFF": 6.5, "TIMEF.1.TWF": 8.192})
+    assert long.status == "lco", long.status_reason
     last = (res.time >= MS.TOFF - 1.0) & (res.time < MS.TOFF)   # the last ~6 cycles of the zone
     a_iom = np.abs(np.asarray(res.signals["TH"])[last]).max()
     a_ref = np.abs(ref.alpha[last]).max()

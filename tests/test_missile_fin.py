@@ -65,7 +65,10 @@ def kind(res) -> str:
 
     From the oscillation amplitude by quarters of the zone (the first quarter holds the forced
     transient): converging when the last quarter is below 70 % of the larger of the two before
-    it and still falling; diverging when it is above 140 % of the smaller of them and rising."""
+    it and still falling; diverging when it is above 140 % of the smaller of them and rising. A run
+    whose march stopped early (the response passed TIMEF DIVLIM times its forced peak) diverged."""
+    if res.stop_index >= 0:
+        return "diverging"
     q = oscillation(res)["q"]
     if q[3] < 0.7 * max(q[1], q[2]) and q[3] <= q[2]:
         return "converging"
