@@ -1,0 +1,221 @@
+"""The run verdict (solvers/diagnostics.sensor_verdict) on synthetic envelopes whose growth rate is
+known exactly, and end to end through ``dynresp run`` on a one-DOF oscillator whose growth rate is
+known in closed form (sigma = -c_eff / (2 m))."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from dynresp_py.solvers.diagnostics import sensor_verdict
+
+DT = 0.002
+T = np.arange(0.0, 13.0, DT)  # forces end at 1 s, a 12 s zone
+T0, T1 = 1.0, 13.0
+W = 2 * np.pi * 4.0
+
+
+def verdict(s: np.ndarray) -> dict:
+    return sensor_verdict(s, T, T0, T1)
+
+
+@pytest.mark.parametrize("sigma", [0.012, 0.05, 0.3, 1.0])
+def test_exponential_growth_is_divergent_with_its_rate(sigma: float) -> None:
+    v = verdict(np.exp(sigma * T) * np.sin(W * T))
+    assert v["status"] == "divergent", v["reason"]
+    assert v["sigma"] == pytest.approx(sigma, abs=3 * v["sigma_err"] + 1e-4)
+
+
+@pytest.mark.parametrize("sigma", [-0.012, -0.05, -0.3])
+def test_exponential_decay_is_decaying_with_its_rate(sigma: float) -> None:
+    v = verdict(np.exp(sigma * T) * np.sin(W * T))
+    assert v["status"] == "decaying", v["reason"]
+    assert v["sigma"] == pytest.approx(sigma, abs=3 * v["sigma_err"] + 1e-4)
+
+
+def test_fast_decay_comes_to_rest() -> None:
+    v = verdict(np.exp(-3.0 * T) * np.sin(W * T))
+    assert v["status"] == "decaying" and "at rest" in v["reason"]
+
+
+def test_growth_after_a_dying_transient() -> None:
+    """A damped mode dies, an unstable one takes over: quarter amplitudes about 122, 24, 13, 21."""
+    s = (126.714 * np.exp(-0.57464 * (T - T0)) * np.sin(2 * np.pi * 6.0 * T)
+         + 2.81332 * np.exp(0.169289 * (T - T0)) * np.sin(W * T))
+    q = [0.5 * np.ptp(c) for c in np.array_split(s[T >= T0], 4)]
+    assert q == pytest.approx([122, 24, 13, 21], rel=1e-3)
+    v = verdict(s)
+    assert v["status"] == "divergent", v["reason"]
+    assert v["sigma"] == pytest.approx(0.169289, rel=0.05)
+
+
+def test_steady_lco_and_with_noise() -> None:
+    v = verdict(0.7 * np.sin(W * T))
+    assert v["status"] == "lco", v["reason"]
+    assert v["amplitude"] == pytest.approx(0.7, rel=1e-3) and v["frequency"] == pytest.approx(4.0, rel=1e-3)
+    rng = np.random.default_rng(1)
+    v = verdict(0.7 * np.sin(W * T) + 0.01 * rng.standard_normal(T.size))
+    assert v["status"] == "lco", v["reason"]
+
+
+def test_two_beating_modes() -> None:
+    """Two modes 0.5 Hz apart: the envelope beats every 2 s; steady beats are an LCO, decaying beats
+    decay, growing beats grow."""
+    for sig, want in [(0.0, "lco"), (-0.05, "decaying"), (0.05, "divergent")]:
+        s = np.exp(sig * T) * (np.sin(W * T) + 0.6 * np.sin(2 * np.pi * 4.5 * T + 0.3))
+        v = verdict(s)
+        assert v["status"] == want, (sig, v["reason"])
+
+
+def test_quasi_periodic_lco() -> None:
+    s = np.sin(W * T) + 0.4 * np.sin(2 * np.pi * 4.0 * math.sqrt(2) * T)
+    assert verdict(s)["status"] == "lco"
+
+
+def test_grow_then_saturate_lco() -> None:
+    amp = 1.0 / (1.0 + 50 * np.exp(-1.2 * (T - T0)))  # grows in the gap, saturates by ~6 s
+    v = verdict(amp * np.sin(W * T))
+    assert v["status"] == "lco", v["reason"]
+    assert v["amplitude"] == pytest.approx(1.0, rel=1e-2)
+
+
+def test_at_rest_on_a_shifted_equilibrium() -> None:
+    s = 0.3 * (1 - np.exp(-2 * (T - T0))) * (T > T0) + np.exp(-2.5 * (T - T0)) * np.sin(W * T) * (T > T0)
+    v = verdict(s)
+    assert v["status"] == "decaying", v["reason"]
+
+
+def test_too_short_a_zone_is_undecided_with_the_zone_that_would_decide() -> None:
+    s = np.exp(0.004 * T) * np.sin(W * T)
+    v = sensor_verdict(s, T, T0, 1.8)  # 3.2 cycles after the forces
+    assert v["status"] == "undecided", v["reason"]
+    assert v["zone_needed"] > 0.8 and math.isfinite(v["zone_needed"])
+    rng = np.random.default_rng(2)
+    v = verdict(s + 0.3 * rng.standard_normal(T.size))  # noise hides a slow growth
+    assert v["status"] == "undecided", v["reason"]
+    assert 12.0 < v["zone_needed"] < math.inf
+    # and the longer zone it asks for does decide
+    t2 = np.arange(0.0, T0 + 1.2 * v["zone_needed"], DT)
+    s2 = np.exp(0.004 * t2) * np.sin(W * t2) + 0.3 * rng.standard_normal(t2.size)
+    assert sensor_verdict(s2, t2, T0, t2[-1] + DT)["status"] == "divergent"
+
+
+# --- end to end: a one-DOF oscillator with velocity feedback through a VELO sensor ---------------
+OSC = Path(__file__).parent / "decks_iom" / "osc.dat"
+M, C = 2.0, 4.0  # osc.dat: mass 2, damping 4; the loop adds GAIN G on the velocity: c_eff = C - G
+
+
+def _feedback_deck(tmp_path: Path, gain: float) -> Path:
+    txt = OSC.read_text().replace("SUM,LOOPF,CANCEL,1.0,SPRING,1.0",
+                                  f"SENSOR,V,1,1,VELO\nGAIN,VD,V,{gain}\nSUM,LOOPF,CANCEL,1.0,SPRING,1.0,VD,1.0")
+    p = tmp_path / f"fb{gain}.dat"
+    p.write_text(txt)
+    return p
+
+
+def _dynresp(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "dynresp_py", *args], capture_output=True, text=True)
+
+
+@pytest.mark.parametrize("gain", [3.6, 4.4])
+def test_dynresp_run_finds_the_closed_form_growth_rate(tmp_path: Path, gain: float) -> None:
+    """m x'' + (C - G) x' + k x = 0: the envelope grows at sigma = -(C - G) / (2 m) (-0.1 and +0.1 1/s).
+    The march's error is second order in DT (BDF2 velocity): the computed sigma at DT/2 must be within
+    3x the change from DT to DT/2 (plus 3 standard errors of the fit) of the closed form."""
+    exact = -(C - gain) / (2 * M)
+    deck = _feedback_deck(tmp_path, gain)
+    sig = {}
+    for dt in (0.002, 0.001):
+        out = tmp_path / f"r{dt}.h5"
+        cp = _dynresp("run", str(deck), "-o", str(out), "--set", f"TIMEF.1.DT={dt}")
+        assert cp.returncode == 0, cp.stderr
+        with h5py.File(out, "r") as f:
+            want = "divergent" if exact > 0 else "decaying"
+            assert f.attrs["status"] == want, f.attrs["status_reason"]
+            assert "sigma" in str(f.attrs["status_reason"])
+            e = f["envelope/X"].attrs
+            sig[dt] = (float(e["sigma"]), float(e["sigma_err"]))
+            assert float(e["frequency"]) == pytest.approx(np.sqrt(400 / M - exact**2) / (2 * np.pi), rel=1e-2)
+        assert "sigma" in cp.stdout.splitlines()[2]  # the status line says why
+    (s1, _), (s2, se2) = sig[0.002], sig[0.001]
+    assert abs(s2 - exact) < abs(s1 - exact)  # the error falls with DT
+    assert abs(s2 - exact) <= 3 * abs(s1 - s2) + 3 * se2
+
+
+def test_early_stop_marks_the_stop_and_keeps_what_was_marched(tmp_path: Path) -> None:
+    """c_eff = -4: sigma = +1 1/s. With TIMEF DIVLIM 100 the march stops once X exceeds 100x its peak
+    over the forced part; the samples marched are those of the full run (the march is causal), the
+    rest are 0 and marked."""
+    deck = _feedback_deck(tmp_path, 8.0)
+    full = tmp_path / "full.h5"
+    stop = tmp_path / "stop.h5"
+    assert _dynresp("run", str(deck), "-o", str(full), "--set", "TIMEF.1.DIVLIM=1e30").returncode == 0
+    cp = _dynresp("run", str(deck), "-o", str(stop), "--set", "TIMEF.1.DIVLIM=100")
+    assert cp.returncode == 0, cp.stderr
+    assert "early stop" in cp.stdout
+    with h5py.File(full, "r") as f, h5py.File(stop, "r") as g:
+        assert f.attrs["status"] == "divergent" and g.attrs["status"] == "divergent"
+        assert "stop_time" not in f.attrs
+        n = int(g.attrs["stop_index"])
+        t = g["time"][()]
+        assert g.attrs["stop_time"] == t[n] and t[n] < 10.0
+        x, xf = g["signals/X"][()], f["signals/X"][()]
+        assert np.all(np.isfinite(x)) and np.all(x[n:] == 0) and np.all(g["stopped"][()] == (np.arange(t.size) >= n))
+        np.testing.assert_allclose(x[:n], xf[:n], rtol=0, atol=1e-12 * np.abs(xf[:n]).max())
+        forced = np.abs(xf[t <= 0.3]).max()
+        assert np.abs(x[n - 1]) > 100 * forced >= np.abs(x[: n - 1]).max()  # stopped at the first crossing
+
+
+# --- boundary checks: with a linear element the time-marching boundary is the linear flutter speed --
+ROOT = Path(__file__).parent.parent
+
+
+def _fine_flutter(tmp_path: Path, deck: Path, flfact: str) -> float:
+    """The flutter speed of ``deck`` on the airspeed list ``flfact`` (its FLFACT card replaced)."""
+    import re
+
+    import dynresp_py as dr
+
+    txt = re.sub(r"INCLUDE\s*'([^']+)'", lambda m: f"INCLUDE '{deck.parent / m.group(1)}'", deck.read_text())
+    txt = re.sub(r"^FLFACT.*$", flfact, txt, flags=re.M)
+    p = tmp_path / deck.name
+    p.write_text(txt)
+    v = dr.flutter(p).flutter_speed
+    assert v is not None
+    return float(v)
+
+
+def _bisect(tmp_path: Path, deck: Path, low: float, high: float, tol: float, extra: str = "") -> tuple[float, float]:
+    from dynresp_py.study import run_study
+
+    y = tmp_path / "b.yaml"
+    y.write_text(f"deck: {deck}\n{extra}boundary: {{field: AERO.V, low: {low}, high: {high}, tol: {tol}}}\n"
+                 "jobs: 1\noutput: b.h5\n")
+    out = run_study(str(y), plot=False)
+    (r,) = out.results.values()
+    assert r.complete and np.isfinite(r.boundary), r.note
+    return r.stable, r.unstable
+
+
+def test_linear_missile_fin_bracket_holds_the_g_method_flutter_speed(tmp_path: Path) -> None:
+    """The `linear` series of decks/missile_fin/study.yaml (80-160 m/s, tol 0.5): its bracket must hold
+    the g-method flutter speed of decks/missile_fin/flutter.dat (150.19 m/s)."""
+    vf = _fine_flutter(tmp_path, ROOT / "decks" / "missile_fin" / "flutter.dat", "FLFACT,2,149.0,THRU,151.5,51")
+    assert vf == pytest.approx(150.19, abs=0.01)
+    lo, hi = _bisect(tmp_path, ROOT / "decks" / "missile_fin" / "fin_linear.dat", 80.0, 160.0, 0.5)
+    assert hi - lo <= 0.5 and lo <= vf <= hi
+
+
+def test_linear_section_bisected_to_2_cm_per_s_holds_the_pk_flutter_speed(tmp_path: Path) -> None:
+    """decks/section/section_linear.dat bisected to a 0.02 m/s bracket holds the p-k flutter speed of
+    decks/section/flutter.dat (68.18 m/s), found on a 0.005 m/s airspeed grid."""
+    vf = _fine_flutter(tmp_path, ROOT / "decks" / "section" / "flutter.dat", "FLFACT,10,67.5,THRU,69.0,301")
+    assert vf == pytest.approx(68.18, abs=0.01)
+    lo, hi = _bisect(tmp_path, ROOT / "decks" / "section" / "section_linear.dat", 67.0, 69.5, 0.02)
+    assert hi - lo <= 0.02 and lo <= vf <= hi
