@@ -131,7 +131,7 @@ def test_preload_bias() -> None:
 
 
 def test_cli_writes_contract(tmp_path) -> None:
-    from dynresp_py.hb_command import hb_cmd
+    from dynresp_py.cli.hb import hb_cmd
 
     deck = _variant(tmp_path, "hard.dat", "section_hardening.dat", {})
     out = tmp_path / "o.h5"
@@ -160,7 +160,7 @@ def test_cli_writes_contract(tmp_path) -> None:
     ([], ["FLUTTER", "--velocities"]),
 ])
 def test_cli_bad_arguments(tmp_path, args, words) -> None:
-    from dynresp_py.hb_command import hb_cmd
+    from dynresp_py.cli.hb import hb_cmd
 
     deck = _variant(tmp_path, "hard.dat", "section_hardening.dat", {})
     out = tmp_path / "bad.h5"
@@ -173,7 +173,7 @@ def test_cli_bad_arguments(tmp_path, args, words) -> None:
 
 
 def test_cli_two_nonlinear_inputs_refused(tmp_path) -> None:
-    from dynresp_py.hb_command import hb_cmd
+    from dynresp_py.cli.hb import hb_cmd
 
     deck = _variant(tmp_path, "two.dat", "section_hardening.dat",
                     {"NLTABLE, MEL, TH, 20": "NLTABLE, MEL, TH, 20\nGAIN, TH2, TH, 2.0\nFREEPLAY, FP, TH2, 100.0, 0.01",
@@ -186,7 +186,7 @@ def test_cli_two_nonlinear_inputs_refused(tmp_path) -> None:
 
 
 def test_cli_no_nonlinear_element(tmp_path) -> None:
-    from dynresp_py.hb_command import hb_cmd
+    from dynresp_py.cli.hb import hb_cmd
 
     deck = _variant(tmp_path, "lin.dat", "section_linear.dat", {}, FLUTTER_CARDS)
     r = CliRunner().invoke(hb_cmd, [deck, "-o", str(tmp_path / "x.h5")])
@@ -197,7 +197,7 @@ def test_cli_no_nonlinear_element(tmp_path) -> None:
 def test_userfun_deck_equals_slider_deck(tmp_path) -> None:
     """The USERFUN closure (the bilinear example, through its evaluate/commit protocol) gives the
     V(A) of the equivalent SLIDER deck, to the USERFUN cycle's quadrature error (~1e-7 in N)."""
-    from dynresp_py.hb_command import hb_cmd
+    from dynresp_py.cli.hb import hb_cmd
 
     src = os.path.join(SECTION, "userfun_example", "section_bilinear.dat")
     k_el, a_y, k_post = 4557.922672004, 0.02617993877991, 2278.961336002

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from dynresp_py.importers.commands import import_group
+from dynresp_py.cli.imports import import_group
 
 EXT = Path(__file__).resolve().parents[1].parent / "shared" / "external"
 PLATE = EXT / "nastran-2mode-plate"

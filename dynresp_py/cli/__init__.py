@@ -17,12 +17,14 @@ from .. import __version__
 from .aero import aero_cmd
 from .cards import cards_cmd
 from .flutter import flutter_cmd
+from .hb import hb_cmd
+from .imports import import_group
 from .modes import modes_cmd
 from .run import plot_cmd, run_cmd
 from .study import check_cmd, sweep_cmd
 
-COMMANDS: tuple[click.Command, ...] = (run_cmd, plot_cmd, cards_cmd, flutter_cmd, sweep_cmd, check_cmd,
-                                       aero_cmd, modes_cmd)
+COMMANDS: tuple[click.Command, ...] = (run_cmd, plot_cmd, cards_cmd, flutter_cmd, hb_cmd, sweep_cmd, check_cmd,
+                                       aero_cmd, modes_cmd, import_group)
 """Every ``dynresp`` subcommand; a new command is one more entry here."""
 
 

@@ -27,9 +27,9 @@ def aero_cmd(deck: str, output: str | None, no_cache: bool, sets: tuple[str, ...
     generalized aerodynamic force is q Q(ik) xi; a deck can read it back with QHHFILE.
     """
     from ..aero.dlm_aero import table_attrs, table_from_deck, write_table
+    from ..aero.piston import refuse_supersonic_dlm
     from ..deck.deck import load_deck
     from ..model.structure import build_structure
-    from ..aero.piston import refuse_supersonic_dlm
 
     d = load_deck(deck, overrides=parse_set_options(sets))
     refuse_supersonic_dlm(d)

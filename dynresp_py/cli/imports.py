@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import click
 
-from ..cli_common import check_output_path, guarded, quiet_option, setup_logging
-from ..errors import DeckError
+from ..errors import UsageError
+from .common import check_output_path, guarded, quiet_option, setup_logging
 
 
 @click.group("import")
@@ -19,7 +19,7 @@ def _floats(text: str | None, what: str) -> list[float] | None:
     try:
         return [float(t) for t in text.split(",") if t.strip()]
     except ValueError:
-        raise DeckError(f"{what}: expected numbers separated by commas, got {text!r}") from None
+        raise UsageError(f"{what}: expected numbers separated by commas, got {text!r}") from None
 
 
 @import_group.command("nastran")
@@ -38,7 +38,7 @@ def _floats(text: str | None, what: str) -> list[float] | None:
 def nastran_cmd(job: str, modes: str | None, op4: str | None, sid: int | None, k2gg: str | None,
                 m2gg: str | None, b2gg: str | None, output: str, quiet: bool) -> None:
     """Translate the Nastran job JOB (and its modes) into a deck that `dynresp flutter` runs."""
-    from .api import import_nastran
+    from ..importers.api import import_nastran
 
     setup_logging(quiet)
     check_output_path(output, job, *(p for p in (modes, op4) if p))
@@ -58,7 +58,7 @@ def nastran_cmd(job: str, modes: str | None, op4: str | None, sid: int | None, k
 @guarded
 def zaero_cmd(job: str, modes: str | None, subcase: int | None, output: str, quiet: bool) -> None:
     """Translate the ZAERO job JOB (bulk data where this tool has the equivalent) into a deck."""
-    from .zaero import import_zaero
+    from ..importers.zaero import import_zaero
 
     setup_logging(quiet)
     check_output_path(output, job, *(p for p in (modes,) if p))
@@ -81,7 +81,7 @@ def zaero_cmd(job: str, modes: str | None, subcase: int | None, output: str, qui
 def op4_cmd(file: str, ks: str, refc: float | None, rho: float | None, velocities: str | None, output: str,
             quiet: bool) -> None:
     """Generalized matrices of an OUTPUT4 file (MHH, KHH, BHH, QHH list) as a deck and a QHHFILE."""
-    from .api import import_op4
+    from ..importers.api import import_op4
 
     setup_logging(quiet)
     check_output_path(output, file)

@@ -1,6 +1,6 @@
 """The ``dynresp hb`` command: the describing-function stability map V(A) of a deck.
 
-Exposes ``hb_cmd`` (a click command; the CLI group registers it with ``main.add_command``).
+Exposes ``hb_cmd`` (listed in ``COMMANDS`` of this package).
 """
 
 from __future__ import annotations
@@ -9,12 +9,12 @@ import os
 
 import click
 
-from .cli_common import check_output_path, guarded, quiet_option, set_option, setup_logging
-from .errors import DeckError
+from ..errors import UsageError
+from .common import check_output_path, guarded, parse_set_options, quiet_option, set_option, setup_logging
 
 
 def parse_amplitudes(text: str | None) -> list[float] | None:
-    """``A1,A2,...`` -> floats (> 0), DeckError naming the bad entry."""
+    """``A1,A2,...`` -> floats (> 0), UsageError naming the bad entry."""
     if text is None:
         return None
     out = []
@@ -22,9 +22,9 @@ def parse_amplitudes(text: str | None) -> list[float] | None:
         try:
             a = float(tok)
         except ValueError:
-            raise DeckError(f"--amplitudes: entry {j} ({tok.strip()!r}) is not a number") from None
+            raise UsageError(f"--amplitudes: entry {j} ({tok.strip()!r}) is not a number") from None
         if not a > 0 or a == float("inf"):
-            raise DeckError(f"--amplitudes: entry {j} ({tok.strip()!r}) must be finite and > 0")
+            raise UsageError(f"--amplitudes: entry {j} ({tok.strip()!r}) must be finite and > 0")
         out.append(a)
     return out
 
@@ -36,13 +36,13 @@ def parse_velocities(text: str | None) -> list[float] | None:
     parts = text.split(":")
     msg = f"--velocities {text!r}: expected LO:HI:N with 0 < LO < HI and N >= 2 (e.g. 40:100:31)"
     if len(parts) != 3:
-        raise DeckError(msg)
+        raise UsageError(msg)
     try:
         lo, hi, n = float(parts[0]), float(parts[1]), int(parts[2])
     except ValueError:
-        raise DeckError(msg) from None
+        raise UsageError(msg) from None
     if not (0 < lo < hi < float("inf") and n >= 2):
-        raise DeckError(msg)
+        raise UsageError(msg)
     return [lo + (hi - lo) * i / (n - 1) for i in range(n)]
 
 
@@ -68,9 +68,8 @@ def hb_cmd(deck: str, amplitudes: str | None, velocities: str | None, output: st
     at which an oscillation of amplitude A neither grows nor decays, and its frequency.
     /hb/lco: +1 where a limit cycle of that amplitude is stable (dV/dA > 0), -1 unstable.
     """
-    from .deck.deck import parse_set_options
-    from .io.hb_io import plot_hb, write_hb
-    from .solvers.hb import hb
+    from ..io.hb_io import plot_hb, write_hb
+    from ..solvers.hb import hb
 
     setup_logging(quiet)
     overrides = parse_set_options(sets)
