@@ -191,24 +191,6 @@ def test_n95_pk_flutter_vs_printed_summary(n95) -> None:  # noqa: ANN001
     assert abs(f - f_ref) / f_ref < 0.03, (f, f_ref)
 
 
-def test_n95_beam_spline_sampling_converges(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """SPLINE2 carried through rigid chordwise points: the flutter speed converges as the chord is
-    sampled more densely (3, 4, 6 points per side: the change from 4 to 6 is below that from 3 to 6)."""
-    need(N95)
-    from dynresp_py.importers import writer
-    from dynresp_py.importers.api import import_nastran
-    from dynresp_py.solvers.flutter import flutter
-
-    v = {}
-    for n in (3, 4, 6):
-        monkeypatch.setattr(writer, "BEAM_POINTS", n)
-        out = tmp_path / f"w{n}.dat"
-        import_nastran(str(N95 / "d10023a.inp"), str(out), modes=str(N95 / "d10023a.out"))
-        v[n] = flutter(str(out)).crossings[0][0]
-    assert abs(v[4] - v[6]) < 0.5 * abs(v[3] - v[6]), v
-    assert abs(v[4] - v[6]) / v[6] < 1e-3, v
-
-
 # --- BAH wing from OUTPUT4 --------------------------------------------------------------------------
 
 

@@ -342,6 +342,103 @@ def spline_matrices(grid_xyz: np.ndarray, origin: np.ndarray, normal: np.ndarray
     return s_load, s_ctrl, s_slope
 
 
+def _beam_bending(y: np.ndarray, slope: bool, dz: float, dthx: float) -> np.ndarray:
+    """Coefficients of the infinite-beam bending spline (EI = 1): rows F (ng), C (ng if ``slope``),
+    a0, a1; columns the data w (ng) and, with ``slope``, theta_x (ng). Deflection
+    w(s) = sum F_j |s - y_j|^3 / 12 - sum C_j (s - y_j)|s - y_j| / 4 + a0 + a1 s, with the
+    equilibrium sum F = 0, sum (F_j y_j + C_j) = 0 (so it is linear beyond the end grids)."""
+    ng = y.size
+    d = y[:, None] - y[None, :]
+    ad = np.abs(d)
+    blocks = [[ad ** 3 / 12.0 + dz * np.eye(ng)]]
+    p_rows = [np.column_stack([np.ones(ng), y])]
+    if slope:
+        blocks[0].append(-d * ad / 4.0)
+        blocks.append([d * ad / 4.0, -ad / 2.0 + dthx * np.eye(ng)])
+        p_rows.append(np.column_stack([np.zeros(ng), np.ones(ng)]))
+    a = np.block(blocks)
+    p = np.vstack(p_rows)
+    k = np.block([[a, p], [p.T, np.zeros((2, 2))]])
+    rhs = np.vstack([np.eye(a.shape[0]), np.zeros((2, a.shape[0]))])
+    return np.linalg.solve(k, rhs)
+
+
+def _beam_torsion(y: np.ndarray, dtor: float, dthy: float) -> np.ndarray:
+    """Coefficients of the torsion spline (GJ = EI / DTOR): rows T (ng), b0; columns theta_y (ng).
+    theta(s) = -DTOR sum T_j |s - y_j| / 2 + b0 with sum T = 0 (constant beyond the end grids)."""
+    ng = y.size
+    a = -dtor * np.abs(y[:, None] - y[None, :]) / 2.0 + dthy * np.eye(ng)
+    k = np.block([[a, np.ones((ng, 1))], [np.ones((1, ng)), np.zeros((1, 1))]])
+    rhs = np.vstack([np.eye(ng), np.zeros((1, ng))])
+    return np.linalg.solve(k, rhs)
+
+
+def beam_spline_matrices(grid_xyz: np.ndarray, origin: np.ndarray, axis: np.ndarray, normal: np.ndarray,
+                         load: np.ndarray, ctrl: np.ndarray, dz: float = 0.0, dtor: float = 1.0,
+                         dthx: float = 0.0, dthy: float = 0.0
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Nastran's beam spline (SPLINE2) from grid motions to boxes.
+
+    The spline axis is the line through ``origin`` along ``axis`` projected on the surface plane
+    (unit ``normal``): its y axis; x = y x normal, so (x, y, normal) is right-handed. Each grid
+    gives its normal displacement w, its rotation about x (theta_x = dw/dy, the bending slope)
+    and about y (theta_y, torsion; a point at +x moves by -theta_y x). The beam (EI = 1,
+    GJ = 1 / DTOR) carries bending (cubic between grids, linear beyond the end grids) and
+    torsion (linear between grids, constant beyond); the attachment flexibilities DZ, DTHX,
+    DTHY smooth (0: the spline passes through the grid values; DTHX or DTHY < 0: that rotation
+    is not attached, and with DTHY < 0 the spline has no torsion). A box point p at arm r
+    (perpendicular to the axis, in the plane) moves by w(y_p) - theta_y(y_p) (r . x).
+    Returns ``(S_load, S_ctrl, S_slope)``, each (m, 3 ng): the normal displacement at the load
+    and control points and its streamwise (basic x) slope at the control points per unit of
+    the grid data ordered ``[w_1..w_ng, theta_x_1..theta_x_ng, theta_y_1..theta_y_ng]``.
+    Raises ValueError when the grids do not determine the bending (fewer than 2 distinct
+    stations without attached slopes).
+    """
+    n = np.asarray(normal, dtype=float)
+    ey = np.asarray(axis, dtype=float) - np.dot(axis, n) * n
+    if np.linalg.norm(ey) < 1e-9:
+        raise ValueError("the spline axis (y axis of its system) is normal to the surface")
+    ey /= np.linalg.norm(ey)
+    ex = np.cross(ey, n)
+    o = np.asarray(origin, dtype=float)
+    yg = (np.asarray(grid_xyz, dtype=float) - o) @ ey
+    ng = yg.size
+    slope = dthx >= 0.0
+    if ng < 1 or (not slope and np.ptp(yg) <= 1e-9 * max(1.0, float(np.abs(yg).max()))):
+        raise ValueError("a beam spline needs at least 2 grids at distinct stations along its axis "
+                         "(or attached slopes, DTHX >= 0)")
+    if ng > 1 and np.min(np.diff(np.sort(yg))) <= 1e-9 * max(1.0, float(np.ptp(yg))):
+        raise ValueError("two grids of a beam spline lie at the same station along its axis")
+    cb = _beam_bending(yg, slope, dz, max(dthx, 0.0))
+    ct = _beam_torsion(yg, dtor, dthy) if dthy >= 0.0 else None
+
+    def at(p: np.ndarray) -> np.ndarray:
+        d = np.asarray(p, dtype=float) - o
+        s = d @ ey
+        xs = d @ ex
+        r = s[:, None] - yg[None, :]
+        ar = np.abs(r)
+        basis = [ar ** 3 / 12.0]
+        if slope:
+            basis.append(-r * ar / 4.0)
+        basis += [np.ones((s.size, 1)), s[:, None]]
+        w = np.hstack(basis) @ cb                      # (m, ng or 2 ng)
+        out = np.zeros((s.size, 3 * ng))
+        out[:, :ng] = w[:, :ng]
+        if slope:
+            out[:, ng:2 * ng] = w[:, ng:]
+        if ct is not None:
+            th = np.hstack([-dtor * ar / 2.0, np.ones((s.size, 1))]) @ ct
+            out[:, 2 * ng:] = -xs[:, None] * th
+        return out
+
+    scale = max(float(np.ptp(yg)), float(np.abs(np.asarray(ctrl) - o).max()), 1e-12)
+    h = 1e-6 * scale
+    dx = np.array([h, 0.0, 0.0])
+    pc = np.asarray(ctrl, dtype=float)
+    return at(load), at(pc), (at(pc + dx) - at(pc - dx)) / (2.0 * h)
+
+
 # --- generalized aerodynamic forces -----------------------------------------------------
 
 

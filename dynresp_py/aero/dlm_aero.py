@@ -26,6 +26,7 @@ from .dlm import (
     ALGORITHM_TAG,
     DlmProblem,
     Surface,
+    beam_spline_matrices,
     box_geometry,
     check_divisions,
     concat_boxes,
@@ -165,7 +166,7 @@ class _Splined:
     by_disp: dict[int, int] = field(default_factory=dict)   # box id -> SPLINE1 EID (DISP)
 
 
-def _spline1_boxes(sp: Any, caero: dict[int, Any], index: dict[int, int]) -> tuple[int, int, np.ndarray, Any]:
+def _spline_boxes(sp: Any, caero: dict[int, Any], index: dict[int, int]) -> tuple[int, int, np.ndarray, Any]:
     """The boxes BOX1..BOX2 of a SPLINE1 (default: all of its CAERO1), checked, with their rows."""
     if sp["CAERO"] not in caero:
         raise sp.error("CAERO", f"CAERO1 {sp['CAERO']} does not exist")
@@ -217,7 +218,7 @@ def _spline1_grids(deck: Any, sp: Any, grids: dict[int, Any], structure: Any, no
 def _apply_spline1(deck: Any, sp: Any, structure: Any, geom: dict[str, np.ndarray], caero: dict[int, Any],
                    index: dict[int, int], grids: dict[int, Any], out: _Splined) -> None:
     """One SPLINE1 (infinite-plate spline, Nastran's): its boxes' rows of the spline matrices."""
-    b1, b2, sel, s = _spline1_boxes(sp, caero, index)
+    b1, b2, sel, s = _spline_boxes(sp, caero, index)
     normal = geom["N"][sel[0]]
     xyz, w = _spline1_grids(deck, sp, grids, structure, normal)
     try:
@@ -225,22 +226,84 @@ def _apply_spline1(deck: Any, sp: Any, structure: Any, geom: dict[str, np.ndarra
             xyz, np.asarray(s.p1, dtype=float), normal, geom["load"][sel], geom["offset_j"][sel], sp["DZ"])
     except ValueError as e:
         raise sp.error("SETG", str(e)) from None
+    _store(sp, b1, b2, sel, out, s_load @ w, s_ctrl @ w, s_slope @ w)
+
+
+def _store(sp: Any, b1: int, b2: int, sel: np.ndarray, out: _Splined, h_load: np.ndarray, h_ctrl: np.ndarray,
+           h_slope: np.ndarray) -> None:
+    """Put one spline's rows in place, by its USAGE, refusing a box splined twice for the same use."""
     usage = sp["USAGE"]
     for b in range(b1, b2 + 1):
         for use, table in (("FORCE", out.by_load), ("DISP", out.by_disp)):
             if usage in (use, "BOTH"):
                 if b in table:
-                    raise sp.error("BOX1", f"box {b} is already splined ({use}) by SPLINE1 {table[b]}")
+                    raise sp.error("BOX1", f"box {b} is already splined ({use}) by spline {table[b]}")
                 table[b] = sp["EID"]
     if usage in ("FORCE", "BOTH"):
-        out.h_load[sel] = s_load @ w
+        out.h_load[sel] = h_load
     if usage in ("DISP", "BOTH"):
-        out.h_ctrl[sel] = s_ctrl @ w
-        out.h_slope[sel] = s_slope @ w
+        out.h_ctrl[sel] = h_ctrl
+        out.h_slope[sel] = h_slope
+
+
+def _spline2_grids(deck: Any, sp: Any, grids: dict[int, Any], structure: Any, normal: np.ndarray,
+                   ex: np.ndarray, ey: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The SET1 grids of a SPLINE2: positions (ng, 3) and the beam data (3 ng, n) of every mode,
+    ``[w; theta_x; theta_y]`` from the PHI rows 1-3 (along the normal) and 4-6 (about x, y)."""
+    set1 = deck.find("SET1", sp["SETG"])
+    if set1 is None:
+        raise sp.error("SETG", f"SET1 {sp['SETG']} does not exist")
+    try:
+        gids = set1_ids(set1.values)
+    except ValueError as e:
+        raise set1.error(None, str(e)) from None
+    ng, n = len(gids), structure.n
+    xyz = np.empty((ng, 3))
+    data = np.zeros((3 * ng, n))
+    need = [(0, (1, 2, 3), normal, True), (1, (4, 5, 6), ex, sp["DTHX"] >= 0),
+            (2, (4, 5, 6), ey, sp["DTHY"] >= 0)]
+    for i, g in enumerate(gids):
+        gc = grids.get(g)
+        if gc is None:
+            raise set1.error(None, f"grid {g} has no GRID card (SET1 {set1['SID']}, used by SPLINE2 {sp['EID']})")
+        xyz[i] = (gc["X1"], gc["X2"], gc["X3"])
+        for blk, comps, axis, used in need:
+            rows = [(c, structure.phi.get((g, c))) for c in comps if abs(axis[c - comps[0]]) > 1e-12]
+            if used and rows and all(r is None for _, r in rows):
+                what = "translation" if blk == 0 else "rotation"
+                raise set1.error(None, f"grid {g} has no PHI {what} row {' or '.join(f'({g},{c})' for c, _ in rows)}"
+                                       f": SPLINE2 {sp['EID']} needs it (or set DTHX / DTHY < 0 to leave the "
+                                       "rotations unattached)")
+            for c, r in rows:
+                if r is not None:
+                    data[blk * ng + i] += axis[c - comps[0]] * np.asarray(r, dtype=float)
+    return xyz, data
+
+
+def _apply_spline2(deck: Any, sp: Any, structure: Any, geom: dict[str, np.ndarray], caero: dict[int, Any],
+                   index: dict[int, int], grids: dict[int, Any], out: _Splined) -> None:
+    """One SPLINE2 (beam spline, Nastran's meaning; see :func:`~dynresp_py.aero.dlm.beam_spline_matrices`)."""
+    b1, b2, sel, _ = _spline_boxes(sp, caero, index)
+    normal = geom["N"][sel[0]]
+    axis = np.array([sp["YX"], sp["YY"], sp["YZ"]], dtype=float)
+    ey = axis - np.dot(axis, normal) * normal
+    if np.linalg.norm(ey) < 1e-9:
+        raise sp.error("YX", "the spline axis (YX, YY, YZ) is zero or normal to the CAERO1 surface")
+    ey /= np.linalg.norm(ey)
+    ex = np.cross(ey, normal)
+    xyz, data = _spline2_grids(deck, sp, grids, structure, normal, ex, ey)
+    origin = np.array([sp["OX"], sp["OY"], sp["OZ"]], dtype=float)
+    try:
+        s_load, s_ctrl, s_slope = beam_spline_matrices(
+            xyz, origin, ey, normal, geom["load"][sel], geom["offset_j"][sel], sp["DZ"], sp["DTOR"],
+            sp["DTHX"], sp["DTHY"])
+    except (ValueError, np.linalg.LinAlgError) as e:
+        raise sp.error("SETG", str(e)) from None
+    _store(sp, b1, b2, sel, out, s_load @ data, s_ctrl @ data, s_slope @ data)
 
 
 # The spline cards, each applied by its function (a new spline kind is one more entry).
-_SPLINES = {"SPLINE1": _apply_spline1}
+_SPLINES = {"SPLINE1": _apply_spline1, "SPLINE2": _apply_spline2}
 
 
 def _check_mirror(deck: Any, surfaces: list[tuple[Any, Any]]) -> None:
@@ -270,7 +333,7 @@ def problem_from_deck(deck: Any, structure: Any) -> tuple[DlmProblem, list[str]]
     grids = {c["ID"]: c for c in deck.all("GRID")}
     splined = _Splined(np.zeros((nb, n)), np.zeros((nb, n)), np.zeros((nb, n)))
     if not any(deck.all(name) for name in _SPLINES):
-        raise DeckError("CAERO1 panels need SPLINE1 cards to connect the boxes to the structural grids",
+        raise DeckError("CAERO1 panels need SPLINE1 or SPLINE2 cards to connect the boxes to the structural grids",
                         file=deck.path)
     for name, apply in _SPLINES.items():
         for sp in deck.all(name):

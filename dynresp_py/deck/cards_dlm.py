@@ -1,4 +1,4 @@
-"""Declarations of the doublet-lattice cards: GRID, CAERO1, AEFACT, SET1, SPLINE1, MKAERO1, AEROS.
+"""Declarations of the doublet-lattice cards: GRID, CAERO1, AEFACT, SET1, SPLINE1, SPLINE2, MKAERO1, AEROS.
 
 The layouts are Nastran's (field positions included), so a Nastran aero model pastes in.
 The cards feed :mod:`dynresp_py.aero.dlm`, which computes the generalized aerodynamic
@@ -173,6 +173,44 @@ declare(CardSpec(
               choices=("BOTH", "FORCE", "DISP")),
     ),
     key=("EID",), group="dlm", example="SPLINE1,1,1001,1001,1032,1",
+))
+
+declare(CardSpec(
+    "SPLINE2", "A beam spline (Nastran's SPLINE2) from the SETG grids to boxes BOX1..BOX2 of CAERO1 CAERO. "
+               "The beam lies along the spline axis: the line through (OX, OY, OZ) along (YX, YY, YZ), "
+               "projected on the surface plane (Nastran: the y axis of system CID; this project has no "
+               "coordinate systems in decks, so the axis is given in basic). Each grid gives its normal "
+               "displacement w, its rotation about the spline's x axis (x = y x normal; theta_x = dw/dy, "
+               "the bending slope) and about y (torsion: a point at +x moves by -theta_y x), from its PHI "
+               "rows 1-6 (basic). Bending (EI) is a cubic between grids and linear beyond the end grids, "
+               "torsion (GJ = EI / DTOR) linear between grids and constant beyond; chordwise arms are rigid.",
+    fields=(
+        Field("EID", "int", doc="spline id", check=positive),
+        Field("CAERO", "int", doc="CAERO1 EID whose boxes the spline serves", check=positive),
+        Field("BOX1", "int", doc="first box id (blank: the CAERO1's first box)", default=0, check=nonnegative),
+        Field("BOX2", "int", doc="last box id (blank: the CAERO1's last box)", default=0, check=nonnegative),
+        Field("SETG", "int", doc="SET1 id of the structural grids (at distinct stations along the axis)",
+              check=positive),
+        Field("DZ", "real", default=0.0, doc="linear attachment flexibility (0: through the grid "
+                                            "displacements; > 0 smooths)", check=nonnegative),
+        Field("DTOR", "real", default=1.0, doc="torsional flexibility ratio EI / GJ (> 0)", check=positive),
+        Field("CID", "int", default=0, doc="coordinate system (0 only: give the axis in OX..YZ)",
+              check=_zero_only("CID")),
+        Field("DTHX", "real", default=0.0, pos=10, doc="attachment flexibility of the slope theta_x (0: rigid; "
+                                                      "< 0: the slopes are not attached)"),
+        Field("DTHY", "real", default=0.0, doc="attachment flexibility of the torsion theta_y (0: rigid; "
+                                              "< 0: not attached, the spline has no torsion)"),
+        Field("USAGE", "choice", default="BOTH", pos=13, doc="BOTH, FORCE (loads only) or DISP (downwash only)",
+              choices=("BOTH", "FORCE", "DISP")),
+        Field("OX", "real", default=0.0, doc="a point of the spline axis, basic x (this project's field)"),
+        Field("OY", "real", default=0.0, doc="a point of the spline axis, basic y"),
+        Field("OZ", "real", default=0.0, doc="a point of the spline axis, basic z"),
+        Field("YX", "real", default=0.0, doc="direction of the spline axis, basic x component"),
+        Field("YY", "real", default=1.0, doc="direction of the spline axis, basic y component"),
+        Field("YZ", "real", default=0.0, doc="direction of the spline axis, basic z component"),
+    ),
+    key=("EID",), group="dlm",
+    example="SPLINE2,2,1001,1001,1032,2,0.0,1.0,0\n,0.0,0.0,,BOTH,0.25,0.0,0.0,0.0\n,1.0,0.0",
 ))
 
 # --- Mach numbers, reduced frequencies, symmetry ------------------------------------

@@ -9,13 +9,14 @@ Files written (all or none: each goes to a temporary name first, then is renamed
 * ``OUT_aero.inc``: GRID (basic), CAERO1, AEFACT, SET1, SPLINE1, MKAERO1, AEROS;
 * ``OUT_qhh.h5`` when the model carries a Q(ik) table (QHHFILE layout: datasets ``k``, ``qhh``).
 
-A SPLINE2 (beam spline) is carried, in this phase, as a SPLINE1 surface spline over the beam
-grids and ``2 BEAM_POINTS`` points per grid, evenly spaced out to +-half the mean chord along the
-x axis of the spline's system, moving rigidly with the beam grid (u = u_g + theta_g x r): the
-beam's bending and torsion reach the boxes through the thin-plate spline, and the chordwise
-sampling makes the spline reproduce the rigid chord line between leading and trailing edge
-(with one point per side the thin-plate spline bends between the lines: on the NASTRAN-95 wing
-the flutter speed moves by -1.2 %; with 3, 4, 6 per side it is converged to 0.1 %).
+A SPLINE2 (beam spline) is written as this project's SPLINE2 with Nastran's meaning (DZ, DTOR,
+DTHX, DTHY as given; the y axis of its system CID written in basic as the card's axis point and
+direction).
+
+:func:`write_deck` is a sequence of named steps, one per part of the output: structure
+(:func:`_modes_lines` or :func:`_matrix_lines`, then :func:`_phi_lines`), aero
+(:func:`_aero_lines`: grids, panels, splines, MKAERO1, AEROS), main deck (:func:`_main_lines`
+with :func:`_flutter_lines`), and :func:`_write_all`.
 """
 
 from __future__ import annotations
@@ -27,9 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import DeckError
-from .model import FlutterCase, ImportedModel, Modes, Spline
-
-BEAM_POINTS = 4  # rigid offset points per side of each beam grid (SPLINE2 carried as a surface spline)
+from .model import FlutterCase, ImportedModel, Modes
 
 
 def num(x: float) -> str:
@@ -93,30 +92,6 @@ def _needed_rows(m: ImportedModel, modes: Modes | None) -> tuple[list[int], dict
     return grids, rows
 
 
-def _beam_points(m: ImportedModel, sp: Spline, rows: dict[int, np.ndarray], next_id: int
-                 ) -> tuple[list[tuple[int, np.ndarray, np.ndarray]], int]:
-    """Two rigid offset points per beam grid (see the module docstring): (id, xyz, rows (3, n))."""
-    panel = next((p for p in m.panels if p.eid == sp.caero), None)
-    if panel is None:
-        raise DeckError(f"CAERO1 {sp.caero} is not defined", file=sp.file, line=sp.line, card="SPLINE2",
-                        field="CAERO")
-    d = 0.25 * (panel.x12 + panel.x43)
-    sysm = m.systems.get(sp.cid)
-    if sysm is None:
-        raise DeckError(f"coordinate system {sp.cid} is not defined", file=sp.file, line=sp.line, card="SPLINE2",
-                        field="CID")
-    ex = sysm.T[:, 0]
-    out = []
-    for g in m.sets[sp.setg]:
-        xg = m.grids[g].xyz
-        u, th = rows[g][:3], rows[g][3:]
-        for s in [i / BEAM_POINTS for i in range(-BEAM_POINTS, BEAM_POINTS + 1) if i]:
-            r = s * d * ex
-            out.append((next_id, xg + r, u + np.cross(th.T, r).T))
-            next_id += 1
-    return out, next_id
-
-
 def write_deck(m: ImportedModel, modes: Modes | None, out: str, sid: int | None = None,
                shapes: Modes | None = None) -> Written:
     """Write the deck of ``m`` (modes in basic components, or ``m.mhh``/``m.khh``) to ``out``.
@@ -124,118 +99,156 @@ def write_deck(m: ImportedModel, modes: Modes | None, out: str, sid: int | None 
     ``shapes``: the mode shapes (basic) for the PHI rows when the structure comes from matrices.
     """
     base = os.path.splitext(out)[0]
-    stem = os.path.basename(base)
     res = Written([], 0)
-    texts: dict[str, list[str]] = {"structure": [], "aero": [], "main": []}
-    S, A, D = texts["structure"], texts["aero"], texts["main"]
-    # --- structure -------------------------------------------------------------------
     if modes is not None:
-        n = modes.n
-        zeta = _damping(m, modes.freq)
-        S.append(f"$ {n} modes from {modes.source}: MODE MID FREQ(Hz) GENM ZETA")
-        for i in range(n):
-            if modes.genm[i] <= 0:
-                raise DeckError(f"mode {i + 1} has generalized mass {modes.genm[i]} (<= 0)", file=modes.source)
-            S.append(f"MODE,{i + 1},{num(modes.freq[i])},{num(modes.genm[i])},{num(zeta[i])}")
-            # MODE sets GK = GENM (2 pi FREQ)^2; the printed stiffness may differ in the last digits
-            dk = modes.genk[i] - modes.genm[i] * (2 * np.pi * modes.freq[i]) ** 2
-            if modes.genk[i] != 0 and abs(dk) > 1e-6 * abs(modes.genk[i]):
-                S.append(f"GSTIF,{i + 1},{i + 1},{num(dk)}")
-                res.cards["GSTIF"] += 1
-        res.cards["MODE"] += n
+        S = _modes_lines(m, modes, res)
     elif m.mhh is not None and m.khh is not None:
-        n = m.mhh.shape[0]
-        S.append(f"$ {n} generalized coordinates from {m.source}: diagonal in MODE, the rest in GMASS/GSTIF/GDAMP")
-        bhh = m.bhh if m.bhh is not None else np.zeros((n, n))
-        for i in range(n):
-            mi, ki = m.mhh[i, i], m.khh[i, i]
-            if mi <= 0:
-                raise DeckError(f"MHH({i + 1},{i + 1}) = {mi} is not positive", file=m.source)
-            f = np.sqrt(max(ki, 0.0) / mi) / (2 * np.pi)
-            S.append(f"MODE,{i + 1},{num(f)},{num(mi)},0.0")
-            rest = ki - mi * (2 * np.pi * f) ** 2
-            if rest != 0.0:
-                S.append(f"GSTIF,{i + 1},{i + 1},{num(rest)}")
-        for name, mat in (("GMASS", m.mhh), ("GSTIF", m.khh), ("GDAMP", bhh)):
-            for i in range(n):
-                for j in range(i + 1 if name != "GDAMP" else i, n):
-                    if mat[i, j] != 0.0:
-                        S.append(f"{name},{i + 1},{j + 1},{num(mat[i, j])}")
-                        res.cards[name] += 1
-            asym = np.max(np.abs(mat - mat.T)) if n else 0.0
-            if asym > 1e-9 * max(np.max(np.abs(mat)), 1e-300):
-                res.notes.append(f"{name}: the matrix is not symmetric (max |A - A^T| = {asym:.3g}); "
-                                 "its upper triangle is used")
-        res.cards["MODE"] += n
+        S = _matrix_lines(m, res)
     else:
         raise DeckError("no modes: give --modes (OP2, f06, printed .out) or --op4 with MHH and KHH", file=m.source)
-    res.n_modes = n
-    # --- aero ---------------------------------------------------------------------------
     grids, rows = _needed_rows(m, modes if modes is not None else shapes)
-    next_id = 10 ** len(str(max(m.grids) if m.grids else 1)) * 10
-    extra_sets: dict[int, list[int]] = {}
-    extra_pts: list[tuple[int, np.ndarray, np.ndarray]] = []
-    for sp in m.splines:
-        if sp.kind == "BEAM":
-            pts, next_id = _beam_points(m, sp, rows, next_id)
-            extra_pts.extend(pts)
-            extra_sets[sp.eid] = [p[0] for p in pts]
-            res.notes.append(f"SPLINE2 {sp.eid} (beam spline on the y axis of system {sp.cid}) written as a "
-                             f"SPLINE1 over its {len(m.sets[sp.setg])} grids and {len(pts)} rigid offset points "
-                             "(to +-half the mean chord along that system's x axis); DTOR/DTHX/DTHY not "
-                             "applied")
+    S += _phi_lines(grids, rows, res)
+    case = _choose_case(m, sid, res)
+    mach = case.mach[0] if case else (m.mkaero[0][0][0] if m.mkaero else 0.0)
+    A = _aero_lines(m, grids, mach, res) if m.panels else []
+    D, qpath = _main_lines(m, base, case, mach, res)
+    files = {out: D, base + "_structure.inc": S}
+    if m.panels:
+        files[base + "_aero.inc"] = A
+    res.paths = _write_all(files, m if qpath else None, qpath, out)
+    res.flutter = case
+    return res
+
+
+def _modes_lines(m: ImportedModel, modes: Modes, res: Written) -> list[str]:
+    """MODE cards (FREQ Hz, GENM, ZETA from TABDMP1) and a GSTIF where the printed stiffness differs."""
+    n = modes.n
+    zeta = _damping(m, modes.freq)
+    S = [f"$ {n} modes from {modes.source}: MODE MID FREQ(Hz) GENM ZETA"]
+    for i in range(n):
+        if modes.genm[i] <= 0:
+            raise DeckError(f"mode {i + 1} has generalized mass {modes.genm[i]} (<= 0)", file=modes.source)
+        S.append(f"MODE,{i + 1},{num(modes.freq[i])},{num(modes.genm[i])},{num(zeta[i])}")
+        # MODE sets GK = GENM (2 pi FREQ)^2; the printed stiffness may differ in the last digits
+        dk = modes.genk[i] - modes.genm[i] * (2 * np.pi * modes.freq[i]) ** 2
+        if modes.genk[i] != 0 and abs(dk) > 1e-6 * abs(modes.genk[i]):
+            S.append(f"GSTIF,{i + 1},{i + 1},{num(dk)}")
+            res.cards["GSTIF"] += 1
+    res.cards["MODE"] += n
+    res.n_modes = n
+    return S
+
+
+def _matrix_lines(m: ImportedModel, res: Written) -> list[str]:
+    """Generalized matrices: the diagonal in MODE, the rest in GMASS / GSTIF / GDAMP (upper triangle)."""
+    assert m.mhh is not None and m.khh is not None
+    n = m.mhh.shape[0]
+    S = [f"$ {n} generalized coordinates from {m.source}: diagonal in MODE, the rest in GMASS/GSTIF/GDAMP"]
+    bhh = m.bhh if m.bhh is not None else np.zeros((n, n))
+    for i in range(n):
+        mi, ki = m.mhh[i, i], m.khh[i, i]
+        if mi <= 0:
+            raise DeckError(f"MHH({i + 1},{i + 1}) = {mi} is not positive", file=m.source)
+        f = np.sqrt(max(ki, 0.0) / mi) / (2 * np.pi)
+        S.append(f"MODE,{i + 1},{num(f)},{num(mi)},0.0")
+        rest = ki - mi * (2 * np.pi * f) ** 2
+        if rest != 0.0:
+            S.append(f"GSTIF,{i + 1},{i + 1},{num(rest)}")
+    for name, mat in (("GMASS", m.mhh), ("GSTIF", m.khh), ("GDAMP", bhh)):
+        for i in range(n):
+            for j in range(i + 1 if name != "GDAMP" else i, n):
+                if mat[i, j] != 0.0:
+                    S.append(f"{name},{i + 1},{j + 1},{num(mat[i, j])}")
+                    res.cards[name] += 1
+        asym = np.max(np.abs(mat - mat.T)) if n else 0.0
+        if asym > 1e-9 * max(np.max(np.abs(mat)), 1e-300):
+            res.notes.append(f"{name}: the matrix is not symmetric (max |A - A^T| = {asym:.3g}); "
+                             "its upper triangle is used")
+    res.cards["MODE"] += n
+    res.n_modes = n
+    return S
+
+
+def _phi_lines(grids: list[int], rows: dict[int, np.ndarray], res: Written) -> list[str]:
+    """PHI rows (basic components 1-6) at the spline grids."""
+    S = []
     for g in grids:
         for c in range(1, 7):
             S.append(f"PHI,{g},{c}," + ",".join(num(v) for v in rows[g][c - 1]))
         res.cards["PHI"] += 6
-    for pid, _, r in extra_pts:
-        for c in range(3):
-            S.append(f"PHI,{pid},{c + 1}," + ",".join(num(v) for v in r[c]))
-        res.cards["PHI"] += 3
-    case = _choose_case(m, sid, res)
-    mach = case.mach[0] if case else (m.mkaero[0][0][0] if m.mkaero else 0.0)
-    supersonic = mach >= 1.0
-    if m.panels:
-        for g in grids:
-            x = m.grids[g].xyz
-            A.append(f"GRID,{g},0,{num(x[0])},{num(x[1])},{num(x[2])}")
-        for pid, x, _ in extra_pts:
-            A.append(f"GRID,{pid},0,{num(x[0])},{num(x[1])},{num(x[2])}")
-        res.cards["GRID"] += len(grids) + len(extra_pts)
-        for p in m.panels:
-            A.append(f"CAERO1,{p.eid},0,0,{p.nspan},{p.nchord},{p.lspan},{p.lchord},1")
-            A.append("," + ",".join(num(v) for v in (*p.p1, p.x12, *p.p4, p.x43)))
-            res.cards["CAERO1"] += 1
-        used_aefact = {p.lspan for p in m.panels} | {p.lchord for p in m.panels}
-        for sidf, vals in sorted(m.aefact.items()):
-            if sidf in used_aefact and sidf:
-                A.append(f"AEFACT,{sidf}," + ",".join(num(v) for v in vals))
-                res.cards["AEFACT"] += 1
-        for sp in m.splines:
-            setid = sp.setg
-            ids = list(m.sets[setid])
-            if sp.kind == "BEAM":
-                setid = next_id
-                next_id += 1
-                ids = ids + extra_sets[sp.eid]
-            A.append(f"SET1,{setid}," + ",".join(map(str, ids)))
-            A.append(f"SPLINE1,{sp.eid},{sp.caero},{sp.box1},{sp.box2},{setid},{num(sp.dz)}")
-            res.cards["SET1"] += 1
-            res.cards["SPLINE1"] += 1
-        machs_k = _mkaero(m, mach, res)
-        for i in range(0, len(machs_k), 8):
-            A.append(f"MKAERO1,{num(mach)}")
-            A.append("," + ",".join(num(k) for k in machs_k[i:i + 8]))
-            res.cards["MKAERO1"] += 1
+    return S
+
+
+def _aero_lines(m: ImportedModel, grids: list[int], mach: float, res: Written) -> list[str]:
+    """GRID (basic), CAERO1, AEFACT, SET1 + SPLINE1 / SPLINE2, MKAERO1, AEROS."""
+    A = []
+    for g in grids:
+        x = m.grids[g].xyz
+        A.append(f"GRID,{g},0,{num(x[0])},{num(x[1])},{num(x[2])}")
+    res.cards["GRID"] += len(grids)
+    for p in m.panels:
+        A.append(f"CAERO1,{p.eid},0,0,{p.nspan},{p.nchord},{p.lspan},{p.lchord},1")
+        A.append("," + ",".join(num(v) for v in (*p.p1, p.x12, *p.p4, p.x43)))
+        res.cards["CAERO1"] += 1
+    used_aefact = {p.lspan for p in m.panels} | {p.lchord for p in m.panels}
+    for sidf, vals in sorted(m.aefact.items()):
+        if sidf in used_aefact and sidf:
+            A.append(f"AEFACT,{sidf}," + ",".join(num(v) for v in vals))
+            res.cards["AEFACT"] += 1
+    A += _spline_lines(m, res)
+    machs_k = _mkaero(m, mach, res)
+    for i in range(0, len(machs_k), 8):
+        A.append(f"MKAERO1,{num(mach)}")
+        A.append("," + ",".join(num(k) for k in machs_k[i:i + 8]))
+        res.cards["MKAERO1"] += 1
+    if m.symxz or m.refb or m.refs:
         refc = m.refc
-        if m.symxz or m.refb or m.refs:
-            A.append(f"AEROS,0,0,{num(refc) if refc else ''},{num(m.refb) if m.refb else ''},"
-                     f"{num(m.refs) if m.refs else ''},{m.symxz}")
-            res.cards["AEROS"] += 1
-    # --- main deck --------------------------------------------------------------------
-    D.append(f"$ Imported by dynresp import from {os.path.basename(m.source)}")
-    D.append(f"$ units: {m.units}")
-    D.append(f"INCLUDE '{stem}_structure.inc'")
+        A.append(f"AEROS,0,0,{num(refc) if refc else ''},{num(m.refb) if m.refb else ''},"
+                 f"{num(m.refs) if m.refs else ''},{m.symxz}")
+        res.cards["AEROS"] += 1
+    return A
+
+
+def _spline_lines(m: ImportedModel, res: Written) -> list[str]:
+    """SET1 and SPLINE1 / SPLINE2 of every spline (a SPLINE2's axis: the y axis of its CID, in basic)."""
+    A = []
+    for setg in dict.fromkeys(sp.setg for sp in m.splines):
+        A.append(f"SET1,{setg}," + ",".join(map(str, m.sets[setg])))
+        res.cards["SET1"] += 1
+    for sp in m.splines:
+        if sp.kind != "BEAM":
+            A.append(f"SPLINE1,{sp.eid},{sp.caero},{sp.box1},{sp.box2},{sp.setg},{num(sp.dz)}")
+            res.cards["SPLINE1"] += 1
+            continue
+        if sp.cid == 0:
+            origin, ey = np.zeros(3), np.array([0.0, 1.0, 0.0])
+        elif sp.cid in m.systems and m.systems[sp.cid].kind == "R":
+            origin, ey = m.systems[sp.cid].origin, m.systems[sp.cid].T[:, 1]
+        else:
+            raise DeckError(f"coordinate system {sp.cid} is not defined or not rectangular", file=sp.file,
+                            line=sp.line or None, card="SPLINE2", field="CID")
+        x = sp.extra
+        dtor = x.get("DTOR") if x.get("DTOR") is not None else 1.0
+        dthx = x.get("DTHX") if x.get("DTHX") is not None else 0.0
+        dthy = x.get("DTHY") if x.get("DTHY") is not None else 0.0
+        A.append(f"SPLINE2,{sp.eid},{sp.caero},{sp.box1},{sp.box2},{sp.setg},{num(sp.dz)},{num(dtor)},0")
+        A.append(f",{num(dthx)},{num(dthy)},,BOTH," + ",".join(num(v) for v in (*origin, ey[0])))
+        A.append(f",{num(ey[1])},{num(ey[2])}")
+        res.cards["SPLINE2"] += 1
+        if sp.cid:
+            res.notes.append(f"SPLINE2 {sp.eid}: the y axis of system {sp.cid} written in basic (point "
+                             f"{', '.join(f'{v:.6g}' for v in origin)}, direction "
+                             f"{', '.join(f'{v:.6g}' for v in ey)})")
+    return A
+
+
+def _main_lines(m: ImportedModel, base: str, case: FlutterCase | None, mach: float, res: Written
+                ) -> tuple[list[str], str | None]:
+    """OUT.dat: header, INCLUDEs, QHHFILE, AERO and the flutter cards; the QHHFILE path (or None)."""
+    stem = os.path.basename(base)
+    supersonic = mach >= 1.0
+    D = [f"$ Imported by dynresp import from {os.path.basename(m.source)}", f"$ units: {m.units}",
+         f"INCLUDE '{stem}_structure.inc'"]
     if m.panels:
         if supersonic:
             D.append(f"$ INCLUDE '{stem}_aero.inc'  (Mach {mach}: the doublet lattice is subsonic; the aero "
@@ -249,7 +262,15 @@ def write_deck(m: ImportedModel, modes: Modes | None, out: str, sid: int | None 
         qpath = base + "_qhh.h5"
         D.append(f"QHHFILE,{os.path.basename(qpath)}")
         res.cards["QHHFILE"] += 1
+    D += _flutter_lines(m, case, mach, supersonic, res)
+    return D, qpath
+
+
+def _flutter_lines(m: ImportedModel, case: FlutterCase | None, mach: float, supersonic: bool, res: Written
+                   ) -> list[str]:
+    """AERO (this project's order ACSID V RHO REFC MACH) and FLUTTER / FLFACT for a p-k case."""
     refc = m.refc if m.refc else 1.0
+    D = []
     if case is not None and case.method in ("PK", "PKNL", "PKS", "PKNLS") and not (supersonic and m.panels):
         vels = [abs(v) for v in case.velocity]
         rho = case.density[0]
@@ -268,10 +289,12 @@ def write_deck(m: ImportedModel, modes: Modes | None, out: str, sid: int | None 
         rho = case.density[0] if case else m.rhoref
         D.append(f"AERO,0,{num(v)},{num(rho)},{num(refc)},{num(mach if mach < 1 else 0.0)}")
         res.cards["AERO"] += 1
-    # --- write all or nothing -----------------------------------------------------------
-    files = {out: D, base + "_structure.inc": S}
-    if m.panels:
-        files[base + "_aero.inc"] = A
+    return D
+
+
+def _write_all(files: dict[str, list[str]], qmodel: ImportedModel | None, qpath: str | None, out: str
+               ) -> list[str]:
+    """Write every file under a temporary name, then rename them all (all or nothing); the paths."""
     tmp: list[tuple[str, str]] = []
     try:
         for path, lines in files.items():
@@ -279,13 +302,13 @@ def write_deck(m: ImportedModel, modes: Modes | None, out: str, sid: int | None 
             with open(t, "w", encoding="utf-8") as fh:
                 fh.write("\n".join(lines) + "\n")
             tmp.append((t, path))
-        if qpath is not None:
+        if qpath is not None and qmodel is not None:
             import h5py
 
             t = qpath + ".tmp"
             with h5py.File(t, "w") as f:
-                f["k"] = np.asarray(m.qhh_k, dtype=float)
-                f["qhh"] = np.asarray(m.qhh, dtype=complex)
+                f["k"] = np.asarray(qmodel.qhh_k, dtype=float)
+                f["qhh"] = np.asarray(qmodel.qhh, dtype=complex)
             tmp.append((t, qpath))
     except OSError as e:
         for t, _ in tmp:
@@ -294,9 +317,7 @@ def write_deck(m: ImportedModel, modes: Modes | None, out: str, sid: int | None 
         raise DeckError(f"cannot write: {e.strerror}", file=out) from None
     for t, path in tmp:
         os.replace(t, path)
-    res.paths = [p for _, p in tmp]
-    res.flutter = case
-    return res
+    return [p for _, p in tmp]
 
 
 def _dedup(v: list[float]) -> list[float]:
