@@ -21,7 +21,7 @@ import pytest
 from dynresp_py.io.hdf5 import read_result
 
 N95 = Path(__file__).resolve().parents[1].parent / "shared" / "external" / "nastran95-swept-wing"
-K3 = 1.0e4         # hardening: in lbf / rad^3
+K3 = 1.0e4        # hardening (in lbf / rad^3)
 KF = 8.0          # fictitious torsion spring at grid 11 (in lbf / rad), cancelled by GAIN CANCEL
 NL_PLANT = f"""$ the paper's NL plant at grid 11, component 5 (rotation about basic y: mostly the wing's torsion)
 CELAS2,901,{KF},11,5

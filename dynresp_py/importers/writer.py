@@ -223,7 +223,7 @@ def _spline_lines(m: ImportedModel, res: Written) -> list[str]:
         if sp.cid == 0:
             origin, ey = np.zeros(3), np.array([0.0, 1.0, 0.0])
         elif sp.cid in m.systems and m.systems[sp.cid].kind == "R":
-            origin, ey = m.systems[sp.cid].origin, m.systems[sp.cid].T[:, 1]
+            origin, ey = m.systems[sp.cid].origin + 0.0, m.systems[sp.cid].T[:, 1] + 0.0
         else:
             raise DeckError(f"coordinate system {sp.cid} is not defined or not rectangular", file=sp.file,
                             line=sp.line or None, card="SPLINE2", field="CID")
