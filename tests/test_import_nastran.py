@@ -270,6 +270,18 @@ def test_undefined_coordinate_system_is_exit_2(tmp_path: Path) -> None:
     assert "Traceback" not in r.output and not (tmp_path / "o.dat").exists()
 
 
+def test_spline2_on_a_cylindrical_system_is_exit_2(tmp_path: Path) -> None:
+    """The beam axis is the y axis of a rectangular system: a SPLINE2 on a CORD2C names its card."""
+    need(N95)
+    job = (N95 / "d10023a.inp").read_text()
+    job = job.replace("CORD2R  1 ", "CORD2C  1 ")
+    (tmp_path / "job.inp").write_text(job)
+    r = run("nastran", tmp_path / "job.inp", "--modes", N95 / "d10023a.out", "-o", tmp_path / "o.dat")
+    assert r.exit_code == 2, r.output
+    assert "job.inp:" in r.output and "SPLINE2" in r.output and "not rectangular" in r.output
+    assert "Traceback" not in r.output and not (tmp_path / "o.dat").exists()
+
+
 def test_malformed_needed_card_names_file_line(tmp_path: Path) -> None:
     p = tmp_path / "job.bdf"
     p.write_text("BEGIN BULK\nGRID,1,,0.,0.,0.\nCAERO1,1,1,,4,x\n,0.,0.,0.,1.,0.,1.,0.,1.\nENDDATA\n")

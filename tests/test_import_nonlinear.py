@@ -44,8 +44,9 @@ def dynresp(*args: str) -> subprocess.CompletedProcess[str]:
 
 
 @pytest.fixture(scope="module")
-def wing(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, float]:
-    """The imported deck, its p-k flutter speed, and the NL deck (including the imported files)."""
+def wing(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, float, int]:
+    """The folder of the imported deck, the NL deck and the core deck; the p-k flutter speed and the
+    (0-based) index of the root that crosses."""
     if not N95.is_dir():
         pytest.skip(f"third-party case folder {N95} is absent (it is not part of the repository)")
     from dynresp_py.importers.api import import_nastran
@@ -54,33 +55,50 @@ def wing(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, float]:
     d = tmp_path_factory.mktemp("n95nl")
     out = d / "wing.dat"
     import_nastran(str(N95 / "d10023a.inp"), str(out), modes=str(N95 / "d10023a.out"))
-    vf = flutter(str(out)).crossings[0][0]
+    cross = flutter(str(out)).crossings[0]
+    vf, root = float(cross[0]), int(cross[2]) - 1
     aero = next(ln for ln in out.read_text().splitlines() if ln.startswith("AERO,"))
     includes = "INCLUDE 'wing_structure.inc'\nINCLUDE 'wing_aero.inc'\n"
     (d / "nl.dat").write_text(includes + aero + "\n" + NL_PLANT)
     speeds = ",".join(str(round(vf * s)) for s in (0.8, 0.93, 1.05, 1.1))
     (d / "core.dat").write_text(includes + f"CELAS2,901,{KF},11,5\n" + aero + "\nFLUTTER,1,PK,1\n"
                                 f"FLFACT,1,{speeds}\n")
-    return d, vf
+    return d, vf, root
 
 
-def test_linear_core_with_the_fictitious_spring_is_stable_at_both_speeds(wing: tuple[Path, float]) -> None:
+def test_linear_core_with_the_fictitious_spring_is_stable_at_both_speeds(wing: tuple[Path, float, int]) -> None:
     from dynresp_py.solvers.flutter import flutter
 
-    d, vf = wing
+    d, vf, _ = wing
     res = flutter(str(d / "core.dat"))
     assert all(c[0] > 1.1 * vf for c in res.crossings), (res.crossings, vf)
 
 
 @pytest.mark.parametrize(("ratio", "grows"), [(0.93, False), (1.05, True)])
-def test_small_amplitude_response_follows_linear_flutter(wing: tuple[Path, float], ratio: float,
+def test_small_amplitude_response_follows_linear_flutter(wing: tuple[Path, float, int], ratio: float,
                                                          grows: bool) -> None:
-    d, vf = wing
+    d, vf, root = wing
     out = d / f"nl_{ratio}.h5"
     r = dynresp("run", str(d / "nl.dat"), "--set", f"AERO.V={vf * ratio}", "-o", str(out), "-q")
     assert r.returncode == 0, r.stderr
     res = read_result(out)
     assert res.status == ("divergent" if grows else "decaying"), (res.status, res.status_reason)
+    # and quantitatively: the envelope's growth rate and frequency against the p-k root of the same
+    # imported deck at that speed (its eigenvalue p: Re p the growth rate, Im p / 2 pi the frequency).
+    # p-k's Re p is a first-order decay-rate estimate (exact at g = 0), the envelope fit a separate
+    # time-domain solution: measured 4 % and 0.6 % apart in sigma, 0.2 % and 0.3 % in frequency;
+    # bounds 15 % and 3 %.
+    from dynresp_py.solvers.flutter import flutter
+
+    pk = d / f"pk_{ratio}.dat"
+    pk.write_text("INCLUDE 'wing_structure.inc'\nINCLUDE 'wing_aero.inc'\n"
+                  + (d / "nl.dat").read_text().splitlines()[2] + f"\nFLUTTER,1,PK,1\nFLFACT,1,{vf * ratio}\n")
+    fr = flutter(str(pk))
+    p = complex(fr.eigenvalue[0, root])
+    env = res.envelope["TH"]
+    assert abs(env["sigma"] - p.real) <= 0.15 * abs(p.real), (env["sigma"], p)
+    f = abs(p.imag) / (2 * np.pi)
+    assert abs(env["frequency"] - f) <= 0.03 * f, (env["frequency"], f)
     peak = float(np.max(np.abs(res.signals["TH"])))
     # very small amplitude: the cubic stiffness K3 TH^2 stays below 1e-3 of the fictitious spring's
     assert K3 * peak ** 2 < 1e-3 * KF, peak

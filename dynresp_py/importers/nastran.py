@@ -167,7 +167,7 @@ def _aero(m: ImportedModel, by: dict[str, list[RawCard]], systems: dict[int, Coo
         m.splines.append(Spline(f.int(2), "BEAM", f.int(3), f.int(4), f.int(5), f.int(6), f.real(7, 0.0),
                                 cid=f.int(9, 0),
                                 extra={"DTOR": f.real(8, 1.0), "DTHX": f.real(10, None),
-                                       "DTHY": f.real(11, None)},
+                                       "DTHY": f.real(11, None), "USAGE": _usage(f, 13)},
                                 file=c.file, line=c.line))
         m.converted["SPLINE2"] += 1
     for c in by.get("MKAERO1", []):
@@ -186,6 +186,14 @@ def _aero(m: ImportedModel, by: dict[str, list[RawCard]], systems: dict[int, Coo
         for i in range(0, len(vals), 2):
             m.mkaero.append(([vals[i]], [vals[i + 1]]))
         m.converted["MKAERO2"] += 1
+
+
+def _usage(f: F, pos: int) -> str:
+    """A spline's USAGE field (BOTH, FORCE or DISP; blank: BOTH)."""
+    u = f.word(pos, "BOTH") or "BOTH"
+    if u not in ("BOTH", "FORCE", "DISP"):
+        raise f.error(pos, f"USAGE {u!r}: expected BOTH, FORCE or DISP")
+    return u
 
 
 def _flfact(c: RawCard) -> list[float]:

@@ -232,7 +232,8 @@ def _spline_lines(m: ImportedModel, res: Written) -> list[str]:
         dthx = x.get("DTHX") if x.get("DTHX") is not None else 0.0
         dthy = x.get("DTHY") if x.get("DTHY") is not None else 0.0
         A.append(f"SPLINE2,{sp.eid},{sp.caero},{sp.box1},{sp.box2},{sp.setg},{num(sp.dz)},{num(dtor)},0")
-        A.append(f",{num(dthx)},{num(dthy)},,BOTH," + ",".join(num(v) for v in (*origin, ey[0])))
+        usage = x.get("USAGE") or "BOTH"
+        A.append(f",{num(dthx)},{num(dthy)},,{usage}," + ",".join(num(v) for v in (*origin, ey[0])))
         A.append(f",{num(ey[1])},{num(ey[2])}")
         res.cards["SPLINE2"] += 1
         if sp.cid:
