@@ -6,7 +6,7 @@ Files written (all or none: each goes to a temporary name first, then is renamed
   FLFACT, and INCLUDEs of the two files below;
 * ``OUT_structure.inc``: MODE (and GMASS / GSTIF / GDAMP, upper triangle only: the deck adds
   (I,J) and (J,I)) and the PHI rows at the grids the splines need, basic components;
-* ``OUT_aero.inc``: GRID (basic), CAERO1, AEFACT, SET1, SPLINE1, MKAERO1, AEROS;
+* ``OUT_aero.inc``: GRID (basic), CAERO1, AEFACT, SET1, SPLINE1 / SPLINE2, MKAERO1, AEROS;
 * ``OUT_qhh.h5`` when the model carries a Q(ik) table (QHHFILE layout: datasets ``k``, ``qhh``).
 
 A SPLINE2 (beam spline) is written as this project's SPLINE2 with Nastran's meaning (DZ, DTOR,
