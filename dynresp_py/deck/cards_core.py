@@ -273,6 +273,23 @@ declare(CardSpec(
     key=("NAME",), linear_block=False, group="nonlinear", example="USERFUN,MUSR,TH,bilinear:Bilinear,2.0E3,0.01,500.",
 ))
 declare(CardSpec(
+    "SIGNAL", "NAME = TABLED1 TID read at t: a commanded signal (a fin command, a slow sweep). Under a PRELOAD "
+              "it is the increment over its value at the start of the window, like every signal.",
+    fields=(_sig("NAME", "signal name"), _id("TID", "TABLED1 id of the command: x = time, s; y = the command, "
+                                                    "units of its use")),
+    key=("NAME",), linear_block=False, group="nonlinear", example="SIGNAL,CMD,7",
+))
+declare(CardSpec(
+    "TFUNC", "NAME = H(s) IN, H(s) = (B0 + B1 s + ... + Bm s^m) / (A0 + A1 s + ... + Am s^m), zero initial "
+             "state (servo dynamics, a control law). Coefficients in ascending powers of s (s in 1/s), one "
+             "(B, A) pair per power; the highest A must not be 0 (proper H). Discretized exactly for a "
+             "piecewise-linear input (first-order hold), see docs/excitation.md.",
+    fields=(_sig("NAME", "signal name"), _sig("IN", "input signal")),
+    repeat=Repeat((Field("B", "real", doc="numerator coefficient of s^(j-1) (output units s^(j-1) per input unit)"),
+                   Field("A", "real", doc="denominator coefficient of s^(j-1) (s^(j-1))")), min_groups=1),
+    key=("NAME",), linear_block=False, group="nonlinear", example="TFUNC,SERVO,CMD,3.95E4,3.95E4,0.0,281.,0.0,1.0",
+))
+declare(CardSpec(
     "PRELOAD", "Static initial load: SIG loaded monotonically from 0 to VALUE (or until signal ELEM reaches "
                "VALUE); every signal is then the increment over that static state.",
     fields=(_sig("SIG", "the loaded signal (e.g. the hinge-rotation sensor)"),

@@ -14,7 +14,8 @@ Each element kind is declared once in :mod:`.kinds` (its opcode, parameters and 
 its kernel function is here. Semantics (deck.md): SLIDER elements are Maxwell slip elements in incremental form,
 ``m_j(n) = clip(m_j(n-1) + K_j (x(n) - x(n-1)), -F_j, F_j)``; NLGAIN ``G(x) x`` and
 NLTABLE ``T(x)`` read a TABLED1 with linear interpolation held flat beyond its ends;
-FREEPLAY ``K (x -/+ GAP/2)`` outside the gap; NLCUBIC ``K1 x + K3 x^3``. With a PRELOAD every nonlinear element
+FREEPLAY ``K (x -/+ GAP/2)`` outside the gap; NLCUBIC ``K1 x + K3 x^3``; SIGNAL a TABLED1 read at
+t; TFUNC a linear transfer function stepped exactly for a piecewise-linear input. With a PRELOAD every nonlinear element
 is evaluated at ``static_in + increment`` and returns ``output - static_out``.
 """
 
@@ -37,6 +38,7 @@ OP_SENSOR, OP_GAIN, OP_SUM, OP_SWITCH = (KINDS[n].opcode for n in ("SENSOR", "GA
 OP_NLGAIN, OP_NLTABLE, OP_SLIDER, OP_FREEPLAY = (KINDS[n].opcode for n in ("NLGAIN", "NLTABLE", "SLIDER",
                                                                              "FREEPLAY"))
 OP_USER, OP_NLCUBIC = KINDS["USERFUN"].opcode, KINDS["NLCUBIC"].opcode
+OP_SIGNAL, OP_TFUNC = KINDS["SIGNAL"].opcode, KINDS["TFUNC"].opcode
 OPCODES = {n: k.opcode for n, k in KINDS.items()}
 
 
@@ -105,6 +107,26 @@ def slider_value(dx: float, fp: np.ndarray, r0: int, r1: int, ws: np.ndarray, st
     return out
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def tfunc_value(x: float, x0: float, fp: np.ndarray, r0: int, ws: np.ndarray, st: int, tr: int) -> float:
+    """TFUNC: packed ``m, Ad (m*m, row-major), G0, G1, C, D`` from ``fp[r0]``; the trial state
+    ``ws[tr:tr+m] = Ad z + G0 x0 + G1 x`` from the committed ``z = ws[st:st+m]`` and input ``x0``
+    (first-order hold over the step); returns ``C . trial + D x``."""
+    m = int(fp[r0])
+    pa = r0 + 1
+    p0 = pa + m * m
+    p1 = p0 + m
+    pc = p1 + m
+    out = fp[pc + m] * x
+    for i in range(m):
+        zi = fp[p0 + i] * x0 + fp[p1 + i] * x
+        for j in range(m):
+            zi += fp[pa + i * m + j] * ws[st + j]
+        ws[tr + i] = zi
+        out += fp[pc + i] * zi
+    return out
+
+
 @njit(cache=True, error_model="numpy")
 def eval_nodes(k0: int, k1: int, ip: np.ndarray, fp: np.ndarray, ws: np.ndarray, t: float) -> None:
     """Trial evaluation of nodes k0..k1-1 (in order) at time ``t``; the one statement of the semantics.
@@ -133,6 +155,9 @@ def eval_nodes(k0: int, k1: int, ip: np.ndarray, fp: np.ndarray, ws: np.ndarray,
             out = x if t < fp[r0] else 0.0
         elif op == OP_USER:
             continue
+        elif op == OP_TFUNC:  # linear, on increments, from the committed state and input
+            s0 = ip[o_stptr + k]
+            out = tfunc_value(x, ws[o_xprev + k], fp, r0, ws, o_state + s0, o_trial + s0)
         else:
             xa = ws[o_sin + k] + x
             if op == OP_NLGAIN:
@@ -143,6 +168,8 @@ def eval_nodes(k0: int, k1: int, ip: np.ndarray, fp: np.ndarray, ws: np.ndarray,
                 out = freeplay_value(xa, fp, r0)
             elif op == OP_NLCUBIC:
                 out = cubic_value(xa, fp, r0)
+            elif op == OP_SIGNAL:  # a command read at t (its input is unused)
+                out = table_value(t, fp, r0, r1)
             elif op == OP_SLIDER:  # incremental from the committed state
                 s0 = ip[o_stptr + k]
                 out = slider_value(xa - ws[o_xprev + k], fp, r0, r1, ws, o_state + s0, o_trial + s0)

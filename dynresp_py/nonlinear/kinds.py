@@ -146,3 +146,89 @@ NLCUBIC = element(ElementKind(
 
 SIGNAL_CARDS: tuple[str, ...] = tuple(KINDS)
 """Every card that defines a signal, in the order the graph builder reads them."""
+
+
+# --- commanded signals and linear dynamics in the loop -------------------------
+
+def _signal_pack(p: Params) -> tuple[list[float], int]:
+    return [*p["x"], *p["y"]], 0
+
+
+def tfunc_coefficients(card: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator b and denominator a of a TFUNC card, ascending powers of s, trimmed to the
+    highest non-zero A (a DeckError at the card when H is improper or has no denominator)."""
+    g = card.groups()
+    b = np.array([p["B"] for p in g], dtype=float)
+    a = np.array([p["A"] for p in g], dtype=float)
+    nz = np.nonzero(a)[0]
+    if nz.size == 0:
+        raise card.error("A1", "the denominator is 0 (every A is 0)")
+    m = int(nz[-1])
+    if np.any(b[m + 1:] != 0.0):
+        j = m + 2 + int(np.nonzero(b[m + 1:])[0][0])
+        raise card.error(f"B{j}", f"H(s) is improper: B{j} (s^{j - 1}) is not 0 while the highest non-zero "
+                                  f"denominator coefficient is A{m + 1} (s^{m})")
+    return b[:m + 1], a[:m + 1]
+
+
+def tfunc_state_space(b: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """A, B, C, D of H(s) = sum b_j s^j / sum a_j s^j (ascending powers), controllable canonical form:
+    z' = A z + B x, y = C z + D x (time in s)."""
+    m = len(a) - 1
+    an = a / a[m]
+    bn = b / a[m]
+    d = float(bn[m]) if len(bn) > m else 0.0
+    A = np.zeros((m, m))
+    if m:
+        A[:-1, 1:] = np.eye(m - 1)
+        A[-1, :] = -an[:m]
+    B = np.zeros(m)
+    if m:
+        B[-1] = 1.0
+    bfull = np.zeros(m + 1)
+    bfull[:len(bn)] = bn
+    C = bfull[:m] - d * an[:m]
+    return A, B, C, d
+
+
+def tfunc_discrete(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The exact step of z' = A z + B x(t) for x linear between x0 = x(t-dt) and x1 = x(t) (first-order
+    hold): z1 = Ad z0 + G0 x0 + G1 x1, from one matrix exponential of the augmented system."""
+    from scipy.linalg import expm
+    m = A.shape[0]
+    E = np.zeros((m + 2, m + 2))
+    E[:m, :m] = A * dt
+    E[:m, m] = B * dt
+    E[m, m + 1] = 1.0
+    F = expm(E)
+    ad, ga, gb = F[:m, :m], F[:m, m], F[:m, m + 1]
+    return ad, ga - gb, gb
+
+
+def _tfunc_params(deck: Any, card: Any) -> Params:
+    b, a = tfunc_coefficients(card)
+    A, B, C, d = tfunc_state_space(b, a)
+    dt = _time_step(deck, card)
+    ad, g0, g1 = tfunc_discrete(A, B, dt)
+    return {"b": b, "a": a, "DT": dt, "Ad": ad, "G0": g0, "G1": g1, "C": C, "D": d}
+
+
+def _time_step(deck: Any, card: Any) -> float:
+    """DT of the deck's TIMEF (s); a DeckError at the card when there is none."""
+    tf = deck.all("TIMEF")
+    if not tf:
+        raise card.error(None, f"{card.name} needs the time step of a TIMEF card (none in the deck)")
+    return float(tf[0]["DT"])
+
+
+def _tfunc_pack(p: Params) -> tuple[list[float], int]:
+    m = len(p["G1"])
+    return [float(m), *np.ravel(p["Ad"]), *p["G0"], *p["G1"], *p["C"], p["D"]], m
+
+
+SIGNAL = element(ElementKind(
+    "SIGNAL", 10, _no_inputs, lambda d, c: dict(zip("xy", table_of(d, c, "TID"), strict=True)), _signal_pack))
+TFUNC = element(ElementKind(
+    "TFUNC", 11, _one_input, _tfunc_params, _tfunc_pack, nonlinear=False, stateful=True))
+
+SIGNAL_CARDS = tuple(KINDS)
