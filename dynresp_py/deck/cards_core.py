@@ -159,6 +159,16 @@ declare(CardSpec(
 ))
 
 declare(CardSpec(
+    "MODEIC", "Initial condition of mode MID at TW0: modal displacement Q0 and velocity QD0 (the structure is "
+              "at rest before TW0). It enters as the equivalent generalized impulse "
+              "GM (QD0 delta + Q0 delta') + GC Q0 delta at TW0 (docs/excitation.md).",
+    fields=(_id("MID", "mode number"),
+            Field("Q0", "real", default=0.0, doc="initial modal displacement (modal coordinate units)"),
+            Field("QD0", "real", default=0.0, doc="initial modal velocity (modal coordinate units per s)")),
+    key=("MID",), linear_block=False, group="time", example="MODEIC,1,0.0,0.05",
+))
+
+declare(CardSpec(
     "DFORCE", "External force on DOF (G,C): generalized force += PHI(G,C)^T SCALE s(t).",
     fields=(
         _id("SID", "force id"),

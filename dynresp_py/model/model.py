@@ -63,6 +63,7 @@ class Model:
     loops: list[tuple[str, str, str]]
     loads: list[tuple[str, np.ndarray]] = field(default_factory=list)  # LOADOUT: name, coefficients (n,)
     gust: Any | None = None  # GUST: a model.gust.GustInput (samples at x = 0, gust column)
+    initial: np.ndarray | None = None  # MODEIC: (2, n) initial modal displacements and velocities, or None
     warnings: list[str] = field(default_factory=list)
 
     @property
@@ -302,7 +303,22 @@ def build(deck: Deck) -> Model:
 
     gust = build_gust(deck, st, window.time if window is not None else None, V)
     return Model(deck, st, aero, V, rho, refc, mach, window, forces, graph, outgrids, loops,
-                 loads=load_outputs(deck, st.n), gust=gust)
+                 loads=load_outputs(deck, st.n), gust=gust, initial=initial_conditions(deck, st.n))
+
+
+def initial_conditions(deck: Deck, n: int) -> np.ndarray | None:
+    """The MODEIC cards as a (2, n) array: row 0 the initial modal displacements, row 1 the
+    velocities (per s), at TW0; None without MODEIC. A mode outside 1..n is a DeckError."""
+    cards = deck.all("MODEIC")
+    if not cards:
+        return None
+    ic = np.zeros((2, n))
+    for c in cards:
+        m = c["MID"]
+        if not 1 <= m <= n:
+            raise c.error("MID", f"mode {m} does not exist (the model has modes 1..{n})")
+        ic[:, m - 1] = (c["Q0"], c["QD0"])
+    return ic
 
 
 def load_outputs(deck: Deck, n: int) -> list[tuple[str, np.ndarray]]:

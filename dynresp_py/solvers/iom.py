@@ -416,6 +416,10 @@ def run_model(model: Model, cache: LinearBlockCache | None = None, check_core: b
         from .gust import gust_response
 
         xl += gust_response(model, lb.omega)
+    if model.initial is not None:  # MODEIC: the equivalent impulse (solvers/initial.py)
+        from .initial import initial_response
+
+        xl += initial_response(model, lb.omega)
     yl_disp_w = lb.sensor_displacements(xl)  # the march works on displacements
     yl_w = yl_disp_w * derivative_factors(lb.omega, lb.orders) if lb.orders.any() else yl_disp_w
     yl = sfft.irfft(yl_disp_w, n=N, axis=0)
