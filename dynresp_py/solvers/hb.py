@@ -116,6 +116,9 @@ def quasi_linear_loop(model: Any) -> QuasiLinearLoop:
         c = np.zeros((nterm, ns))
         if nd.kind == "SENSOR":
             c[0, sens_index[nd.name]] = 1.0
+        elif nd.kind == "TFUNC":  # a frequency-dependent gain: not in this closure
+            raise nd.card.error(None, "dynresp hb does not take a TFUNC (its gain depends on frequency); "
+                                      "run the deck with dynresp run")
         elif nd.kind in NONLINEAR:
             cin = coef[nd.inputs[0]]
             if np.any(cin[1:]):   # cannot happen with one input signal; kept as a guard
