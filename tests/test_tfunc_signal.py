@@ -115,3 +115,22 @@ def test_tfunc_improper_or_empty_is_a_deck_error(tmp_path: Path) -> None:
     p = write(tmp_path, "SIGNAL,CMD,42\n")
     with pytest.raises(DeckError, match="TABLED1 42 does not exist"):
         dr.run(p)
+
+
+def test_hb_refuses_a_tfunc_in_the_loop(tmp_path: Path) -> None:
+    """The describing-function closure has no frequency-dependent gains: a TFUNC is refused (exit 2)."""
+    from click.testing import CliRunner
+
+    from dynresp_py.cli.hb import hb_cmd
+
+    section = Path(__file__).resolve().parent.parent / "decks" / "section"
+    text = (section / "section_hardening.dat").read_text()
+    text = text.replace("QHHFILE, qhh_jones.h5", f"QHHFILE, {section / 'qhh_jones.h5'}")
+    old = "SUM, MNL, CANCEL, 1.0, MEL, -1.0"
+    assert old in text
+    text = text.replace(old, "TFUNC, LAG, MEL, 1.0, 1.0, 0.0, 0.001\nSUM, MNL, CANCEL, 1.0, LAG, -1.0")
+    p = tmp_path / "lag.dat"
+    p.write_text(text)
+    r = CliRunner().invoke(hb_cmd, [str(p), "--velocities", "40:100:31", "-o", str(tmp_path / "x.h5")])
+    assert r.exit_code == 2, r.output
+    assert "TFUNC" in r.output and "lag.dat" in r.output and "frequency" in r.output
