@@ -78,8 +78,9 @@ class RootTracker:
     def _next_k(self, h: list[KStep], k: float, kr: float, it: int) -> float | None:
         """Next reduced frequency for one root, solving F(k) = k_root(k) - k = 0: successive
         substitution (Nastran's p-k) for two steps, then secant steps; regula falsi (Illinois)
-        inside a sign-change bracket. None when the bracket is below the tolerance (a root at
-        a kink of a piecewise-linear Q(k))."""
+        inside a sign-change bracket. None when the bracket is below the tolerance: the iteration
+        stops there, and the root is a root only if solving again at its final k confirms it
+        (:meth:`_confirmed`): a shrinking bracket is not taken for a kink of Q(k)."""
         lo = [x for x in h if x.F > 0]
         hi = [x for x in h if x.F < 0]
         knew = kr
@@ -129,11 +130,12 @@ class RootTracker:
         active = list(range(nr)) if roots is None else list(roots)
         it = 0
         went_real = False
+        cur_p, cur_vec = ref.p.copy(), ref.vec.copy()   # each root's latest iterate (branch continuity)
         while active and it < self.max_iter:
             P, X, KR = prob.eig(V, k[active])
             still = []
             for a, j in enumerate(active):
-                c = assignment_cost(ref.vec, ref.p, P[a], X[a], self.pscale)
+                c = assignment_cost(cur_vec, cur_p, P[a], X[a], self.pscale)
                 rows, cols = linear_sum_assignment(c)
                 sel = cols[np.flatnonzero(rows == j)[0]]
                 if P[a, sel].imag == 0.0 and prob.method != "K":
@@ -146,14 +148,35 @@ class RootTracker:
                 if abs(F) > self.eps * max(kr, k[j], 1e-3):
                     hist[j].append(KStep(k[j], F))
                     knew = self._next_k(hist[j], k[j], kr, it)   # None: bracket below tolerance
-                # converged, or a root at a kink of Q(k); else the last iterate, not converged
+                cur_p[j], cur_vec[:, j] = P[a, sel], X[a][:, sel]
+                # converged (confirmed below), or the last iterate, not converged
                 res[j] = Root(complex(P[a, sel]), X[a][:, sel].copy(), kr, knew is None)
                 if knew is not None:
                     k[j] = knew
                     still.append(j)
             active = still
             it += 1
-        return [r for r in res if r is not None], went_real
+        return self._confirmed(V, res, cur_p, cur_vec), went_real
+
+    def _confirmed(self, V: float, res: list[Root | None], cur_p: np.ndarray, cur_vec: np.ndarray) -> list[Root]:
+        """The roots whose iteration stopped, each solved again at its final reduced frequency: a
+        root is converged only when the eigenvalue there (the same branch, chosen as in the
+        iteration) has the same reduced frequency to EPS; then that eigenvalue is reported."""
+        prob = self.prob
+        idx = [j for j, r in enumerate(res) if r is not None and r.converged]
+        if not idx or prob.method == "K":
+            return [r for r in res if r is not None]
+        kk = np.array([res[j].k for j in idx])   # type: ignore[union-attr]
+        P, X, KR = prob.eig(V, kk)
+        for a, j in enumerate(idx):
+            c = assignment_cost(cur_vec, cur_p, P[a], X[a], self.pscale)
+            rows, cols = linear_sum_assignment(c)
+            sel = cols[np.flatnonzero(rows == j)[0]]
+            kr = float(KR[a, sel])
+            ok = P[a, sel].imag > 0 and abs(kr - kk[a]) <= self.eps * max(kr, kk[a], 1e-3)
+            res[j] = Root(complex(P[a, sel]), X[a][:, sel].copy(), kr, bool(ok)) if ok else \
+                res[j]._replace(converged=False)  # type: ignore[union-attr]
+        return [r for r in res if r is not None]
 
     def solve(self, V: float, ref: TrackState, roots: Sequence[int] | None = None) -> TrackState:
         """All roots at velocity V, continued from ``ref``: the fixed points found by iterating
