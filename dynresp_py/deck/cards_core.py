@@ -112,6 +112,19 @@ declare(CardSpec(
 
 # --- aerodynamics ----------------------------------------------------------
 
+def _aero_post(values: dict[str, Any], card: Any) -> dict[str, Any]:
+    """Warn when RHO > 2: no atmosphere in a usual unit system is denser; likely a Nastran AERO card."""
+    if values.get("RHO") is not None and values["RHO"] > 2.0:
+        import logging
+
+        where = f"{getattr(card, 'file', '')}:{getattr(card, 'line', '')}"
+        logging.getLogger("dynresp.deck").warning(
+            f"{where}: AERO RHO = {values['RHO']:g} is denser than any atmosphere (> 2): this project's AERO "
+            "is ACSID V RHO REFC MACH, Nastran's is ACSID VELOCITY REFC RHOREF (a pasted Nastran card puts "
+            "REFC in RHO)")
+    return values
+
+
 declare(CardSpec(
     "AERO", "Flight condition: airspeed, density and reference chord. q = RHO V^2 / 2, k = omega REFC / (2 V).",
     fields=(
@@ -122,7 +135,7 @@ declare(CardSpec(
         Field("MACH", "real", default=0.0, doc="Mach number (informative; selects DLM tables)",
               check=nonnegative),
     ),
-    unique=True, group="aero", example="AERO,0,60.0,1.225,1.0,0.0",
+    unique=True, group="aero", example="AERO,0,60.0,1.225,1.0,0.0", post=_aero_post,
 ))
 
 declare(CardSpec(

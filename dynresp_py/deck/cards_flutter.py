@@ -48,17 +48,25 @@ def _flfact_post(values: dict[str, Any], card: Any) -> dict[str, Any]:
 
 declare(CardSpec(
     "FLUTTER",
-    "Linear flutter analysis: METHOD PK (Nastran p-k), G (Chen's g-method) or K; airspeeds from the "
-    "FLFACT VELID; density and REFC from AERO.",
+    "Linear flutter analysis: METHOD PK (Nastran p-k), G (Chen's g-method), K, or PKNL (Nastran's p-k "
+    "over matched points: the i-th airspeed of VELID with the i-th density ratio of DENS, times AERO's RHO, "
+    "which serves as Nastran's RHOREF; not a cross product); airspeeds from the FLFACT VELID; density "
+    "and REFC from AERO.",
     fields=(
         _id("SID", "flutter set id"),
-        Field("METHOD", "choice", default="PK", choices=("PK", "G", "K"),
-              doc="PK (p-k), G (g-method, damping perturbation) or K (V-g)"),
+        Field("METHOD", "choice", default="PK", choices=("PK", "G", "K", "PKNL"),
+              doc="PK (p-k), G (g-method, damping perturbation), K (V-g) or PKNL (p-k over matched "
+                  "density/airspeed points, each root continued from the previous point)"),
         _id("VELID", "SID of the FLFACT that lists the airspeeds"),
         Field("NVALUE", "int", default=None, doc="number of roots reported, lowest in-vacuo frequency first "
               "(default all)", check=positive),
         Field("EPS", "real", default=1e-6, doc="convergence tolerance on each root's reduced frequency "
               "(relative)", check=positive),
+        Field("DENS", "int", default=None, doc="PKNL: SID of the FLFACT of density ratios to AERO's RHO "
+              "(Nastran's RHOREF), one per airspeed of VELID", check=positive),
+        Field("MACHID", "int", default=None, doc="PKNL: SID of the FLFACT of Mach numbers, one per airspeed "
+              "(informative: the aerodynamics are AERO's; a Mach other than AERO's MACH is a warning)",
+              check=positive),
     ),
     key=("SID",), linear_block=False, group="flutter", example="FLUTTER,1,PK,10",
 ))

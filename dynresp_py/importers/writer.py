@@ -252,17 +252,20 @@ def write_deck(m: ImportedModel, modes: Modes | None, out: str, sid: int | None 
     refc = m.refc if m.refc else 1.0
     if case is not None and case.method in ("PK", "PKNL", "PKS", "PKNLS") and not (supersonic and m.panels):
         vels = [abs(v) for v in case.velocity]
-        rho = case.density[0]
+        pknl = case.method.startswith("PKNL") and len(case.density) == len(vels)
+        rho = (m.rhoref or case.density[0]) if pknl else case.density[0]
         D.append(f"AERO,0,{num(vels[0])},{num(rho)},{num(refc)},{num(mach)}")
-        D.append(f"FLUTTER,{case.sid},PK,{case.sid}" + (f",{case.nvalue}" if case.nvalue else ""))
-        vv = _dedup(vels) if case.method.startswith("PKNL") else vels
-        D.append(f"FLFACT,{case.sid}," + ",".join(num(v) for v in vv))
-        if case.method.startswith("PKNL"):
-            D.append(f"$ Nastran FLUTTER {case.sid} PKNL: {len(case.density)} matched points as the job gives them "
-                     "(densities absolute, Mach numbers, velocities):")
-            for what, vals in (("DENSITY", case.density), ("MACH", case.mach), ("VELOCITY", case.velocity)):
-                D.append(f"$ {what}: " + ",".join(num(v) for v in vals))
-        res.cards.update({"AERO": 1, "FLUTTER": 1, "FLFACT": 1})
+        nv = str(case.nvalue) if case.nvalue else ""
+        if pknl:   # matched points: DENS = density ratios to AERO's RHO (RHOREF), MACHID the Mach numbers
+            D.append(f"FLUTTER,{case.sid},PKNL,{case.sid},{nv},,{case.sid + 1},{case.sid + 2}")
+            D.append(f"FLFACT,{case.sid}," + ",".join(num(v) for v in vels))
+            D.append(f"FLFACT,{case.sid + 1}," + ",".join(num(d / rho) for d in case.density))
+            mm = list(case.mach) if len(case.mach) == len(vels) else [mach] * len(vels)
+            D.append(f"FLFACT,{case.sid + 2}," + ",".join(num(x) for x in mm))
+        else:
+            D.append(f"FLUTTER,{case.sid},PK,{case.sid}" + (f",{nv}" if nv else ""))
+            D.append(f"FLFACT,{case.sid}," + ",".join(num(v) for v in vels))
+        res.cards.update({"AERO": 1, "FLUTTER": 1, "FLFACT": 3 if pknl else 1})
     else:
         v = abs(case.velocity[0]) if case and case.velocity else (m.velocity or 1.0)
         rho = case.density[0] if case else m.rhoref
@@ -299,14 +302,6 @@ def write_deck(m: ImportedModel, modes: Modes | None, out: str, sid: int | None 
     return res
 
 
-def _dedup(v: list[float]) -> list[float]:
-    out: list[float] = []
-    for x in v:
-        if not out or x != out[-1]:
-            out.append(x)
-    return out
-
-
 def _choose_case(m: ImportedModel, sid: int | None, res: Written) -> FlutterCase | None:
     if not m.flutter:
         return None
@@ -321,9 +316,8 @@ def _choose_case(m: ImportedModel, sid: int | None, res: Written) -> FlutterCase
                             file=m.source)
     if case.method.startswith("PKNL"):
         res.notes.append(f"FLUTTER {case.sid} PKNL ({len(case.density)} matched density/Mach/velocity points, "
-                         f"density {min(case.density):.6g} to {max(case.density):.6g}): written as PK at the first "
-                         "point's density over its velocities; the matched-point sweep is not yet a deck card "
-                         "(run it with --set AERO.RHO=... per point)")
+                         f"density {min(case.density):.6g} to {max(case.density):.6g}): written as FLUTTER PKNL, "
+                         "densities as ratios to AERO's RHO (RHOREF)")
     elif case.method in ("K", "KE"):
         res.notes.append(f"FLUTTER {case.sid} method {case.method} lists reduced frequencies "
                          f"{case.rfreq}, not airspeeds: no FLUTTER card written (add FLUTTER/FLFACT "

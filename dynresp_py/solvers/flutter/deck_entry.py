@@ -12,6 +12,7 @@ import numpy as np
 
 from ...errors import DeckError
 from .analysis import flutter_analysis
+from .pknl import pknl_analysis
 from .result import FlutterResult
 
 
@@ -69,7 +70,46 @@ def flutter(deck_or_path: Any, overrides: Mapping[str, Any] | None = None, sid: 
     if nvalue is not None and nvalue > n:
         raise fc.error("NVALUE", f"NVALUE {nvalue} exceeds the number of modes ({n})")
     meth = (method or fc["METHOD"]).upper()
+    if meth == "PKNL":
+        res = _pknl(deck, fc, model, velocities, nvalue)
+        res.deck = os.fspath(deck.path)
+        return res
     res = flutter_analysis(model.structure, model.aero, model.refc, model.density, velocities,
                            method=meth, nvalue=nvalue, eps=fc.get("EPS"))
     res.deck = os.fspath(deck.path)
+    return res
+
+
+def _list_of(deck: Any, fc: Any, field_name: str, what: str) -> np.ndarray:
+    """The FLFACT named by the FLUTTER card's field (DENS or MACHID)."""
+    sid = fc.get(field_name)
+    ff = deck.find("FLFACT", sid)
+    if ff is None:
+        have = ", ".join(str(c["SID"]) for c in deck.all("FLFACT")) or "none"
+        raise fc.error(field_name, f"no FLFACT with SID {sid} for the {what} (the deck has {have})")
+    return flfact_values(ff)
+
+
+def _pknl(deck: Any, fc: Any, model: Any, velocities: np.ndarray, nvalue: int | None) -> FlutterResult:
+    """PKNL: the i-th airspeed with the i-th density ratio (to AERO's RHO, Nastran's RHOREF)."""
+    if fc.get("DENS") is None:
+        raise fc.error("DENS", "METHOD PKNL needs DENS: the FLFACT of density ratios to AERO's RHO, one per "
+                               "airspeed")
+    ratios = _list_of(deck, fc, "DENS", "density ratios")
+    if ratios.size != velocities.size:
+        raise fc.error("DENS", f"PKNL pairs the lists point by point: {ratios.size} density ratios for "
+                               f"{velocities.size} airspeeds")
+    if np.any(ratios <= 0):
+        raise fc.error("DENS", "density ratios must be > 0")
+    warn = []
+    if fc.get("MACHID") is not None:
+        mach = _list_of(deck, fc, "MACHID", "Mach numbers")
+        if mach.size != velocities.size:
+            raise fc.error("MACHID", f"{mach.size} Mach numbers for {velocities.size} airspeeds")
+        if np.any(np.abs(mach - model.mach) > 1e-6):
+            warn.append(f"PKNL Mach numbers {np.unique(mach)} differ from AERO's MACH {model.mach:g}: the "
+                        "aerodynamics are those of AERO's MACH at every point")
+    res = pknl_analysis(model.structure, model.aero, model.refc, ratios * model.density, velocities,
+                        nvalue=nvalue, eps=fc.get("EPS"))
+    res.warnings.extend(warn)
     return res

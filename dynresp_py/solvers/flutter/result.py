@@ -34,6 +34,8 @@ class FlutterResult:
     refc: float
     warnings: list[str] = field(default_factory=list)
     deck: str = ""
+    point_density: np.ndarray | None = None     # PKNL: the density of each point of the list
+    crossing_density: np.ndarray | None = None  # PKNL: the density at each crossing (nc,)
 
     @property
     def nroots(self) -> int:
@@ -58,23 +60,26 @@ class FlutterResult:
     def summary_text(self, table: bool = True) -> str:
         """The printed report: the V-g-f table per root, then the flutter and divergence points."""
         out: list[str] = []
-        names = {"PK": "p-k", "G": "g-method", "K": "K method"}
+        names = {"PK": "p-k", "G": "g-method", "K": "K method", "PKNL": "p-k, matched points (PKNL)"}
         out.append(f"Flutter analysis ({names.get(self.method, self.method)}), density {self.density:g}, "
                    f"REFC {self.refc:g}, {len(self.velocity)} velocities, {self.nroots} roots")
         if table:
             for r in range(self.nroots):
                 out.append("")
                 out.append(f"root {r + 1}")
-                out.append(f"  {'velocity':>12s} {'damping g':>12s} {'freq Hz':>12s} {'k':>10s}")
+                dh = "" if self.point_density is None else f" {'density':>12s}"
+                out.append(f"  {'velocity':>12s}{dh} {'damping g':>12s} {'freq Hz':>12s} {'k':>10s}")
                 for i, v in enumerate(self.velocity):
                     flag = "" if self.converged[i, r] else "  (not converged)"
-                    out.append(f"  {v:12.5g} {self.damping[i, r]:12.5f} {self.frequency[i, r]:12.5g} "
+                    d = "" if self.point_density is None else f" {self.point_density[i]:12.5g}"
+                    out.append(f"  {v:12.5g}{d} {self.damping[i, r]:12.5f} {self.frequency[i, r]:12.5g} "
                                f"{self.kfreq[i, r]:10.5g}{flag}")
         out.append("")
         if len(self.crossings):
             out.append("Flutter points (g from negative to positive):")
-            for v, f, r in self.crossings:
-                out.append(f"  V = {v:.6g}  f = {f:.6g} Hz  root {int(r)}")
+            for c, (v, f, r) in enumerate(self.crossings):
+                rho = "" if self.crossing_density is None else f"  density {self.crossing_density[c]:.6g}"
+                out.append(f"  V = {v:.6g}  f = {f:.6g} Hz  root {int(r)}{rho}")
         else:
             out.append(f"No flutter crossing between V = {self.velocity[0]:g} and {self.velocity[-1]:g}.")
         if len(self.divergences):
