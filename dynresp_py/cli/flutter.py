@@ -16,14 +16,17 @@ from .common import check_output_path, guarded, parse_set_options, quiet_option,
 @click.option("--plot", is_flag=True, help="also write V-g and V-f figures (PNG) beside the result")
 @click.option("--figure", type=click.Path(dir_okay=False), default=None,
               help="also write one two-panel V-g / V-f figure (PNG) at this path")
-@click.option("--method", type=click.Choice(["PK", "G", "K"], case_sensitive=False), default=None,
+@click.option("--method", type=click.Choice(["PK", "G", "K", "PKNL"], case_sensitive=False), default=None,
               help="override the FLUTTER card's METHOD")
 @click.option("--sid", type=int, default=None, help="the FLUTTER card to run when the deck has several")
 @click.option("--brief", is_flag=True, help="print only the flutter and divergence points, not the table")
+@click.option("--compare", "compare", type=click.Path(dir_okay=False), default=None,
+              help="a Nastran f06 / .out: print its FLUTTER SUMMARY crossings beside these and write "
+                   "OUT_compare.png (its tables over the damping and frequency curves)")
 @quiet_option
 @guarded
 def flutter_cmd(deck: str, output: str | None, sets: tuple[str, ...], plot: bool, figure: str | None,
-                method: str | None, sid: int | None, brief: bool, quiet: bool) -> None:
+                method: str | None, sid: int | None, brief: bool, compare: str | None, quiet: bool) -> None:
     """Linear flutter analysis of DECK (FLUTTER card: p-k, g or K method).
 
     Prints damping and frequency of every root at each airspeed and the flutter
@@ -36,6 +39,11 @@ def flutter_cmd(deck: str, output: str | None, sets: tuple[str, ...], plot: bool
     overrides = parse_set_options(sets)
     out = output or os.path.splitext(deck)[0] + ".h5"
     check_output_path(out, deck)
+    tables = None
+    if compare:
+        from ..io.flutter_compare import read_tables
+
+        tables = read_tables(compare)   # a bad file fails before the (long) analysis
     res = flutter(deck, overrides=overrides, sid=sid, method=method)
     write_flutter(res, out)
     if not quiet:
@@ -56,3 +64,11 @@ def flutter_cmd(deck: str, output: str | None, sets: tuple[str, ...], plot: bool
         for p in paths:
             if not quiet:
                 click.echo(f"figure    {p}")
+    if tables is not None:
+        from ..io.flutter_compare import compare_text, plot_compare
+
+        click.echo(compare_text(res, tables, os.path.basename(compare)))
+        p = plot_compare(res, tables, os.path.splitext(out)[0] + "_compare.png",
+                         title=f"{os.path.basename(deck)} against {os.path.basename(compare)}")
+        if not quiet:
+            click.echo(f"figure    {p}")
