@@ -121,8 +121,8 @@ def compare_text(res: Any, tables: list[Any], name: str) -> str:
                 else ""
             lines.append(f"  {'difference':14s} {dv:+11.2f}% {dfr:+9.2f}% {dd}")
     for c in curve_closeness(res, tables):
-        lines.append(f"  Nastran point {c['point']} (nearest root here): {c['points']} points, |dg| max {c['max_dg']:.4f} mean {c['mean_dg']:.4f}, "
-                     f"frequency within {100 * c['max_df']:.2f} %")
+        lines.append(f"  Nastran point {c['point']} (nearest root here): {c['points']} points, "
+                     f"|dg| max {c['max_dg']:.4f} mean {c['mean_dg']:.4f}, frequency within {100 * c['max_df']:.2f} %")
     lines.append("  (zero-frequency roots' damping in Nastran's convention: g / ln 2)")
     return "\n".join(lines)
 
