@@ -16,7 +16,7 @@ from .common import check_output_path, guarded, parse_set_options, quiet_option,
 @click.option("--plot", is_flag=True, help="also write V-g and V-f figures (PNG) beside the result")
 @click.option("--figure", type=click.Path(dir_okay=False), default=None,
               help="also write one two-panel V-g / V-f figure (PNG) at this path")
-@click.option("--method", type=click.Choice(["PK", "G", "K", "PKNL"], case_sensitive=False), default=None,
+@click.option("--method", type=click.Choice(["PK", "G", "K", "PKNL", "KE"], case_sensitive=False), default=None,
               help="override the FLUTTER card's METHOD")
 @click.option("--sid", type=int, default=None, help="the FLUTTER card to run when the deck has several")
 @click.option("--brief", is_flag=True, help="print only the flutter and divergence points, not the table")

@@ -51,12 +51,13 @@ declare(CardSpec(
     "Linear flutter analysis: METHOD PK (Nastran p-k), G (Chen's g-method), K, or PKNL (Nastran's p-k "
     "over matched points: the i-th airspeed of VELID with the i-th density ratio of DENS, times AERO's RHO, "
     "which serves as Nastran's RHOREF; not a cross product); airspeeds from the FLFACT VELID; density "
-    "and REFC from AERO.",
+    "and REFC from AERO. K with LIST K, and KE: VELID lists reduced frequencies, as Nastran's K and KE.",
     fields=(
         _id("SID", "flutter set id"),
-        Field("METHOD", "choice", default="PK", choices=("PK", "G", "K", "PKNL"),
+        Field("METHOD", "choice", default="PK", choices=("PK", "G", "K", "PKNL", "KE"),
               doc="PK (p-k), G (g-method, damping perturbation), K (V-g) or PKNL (p-k over matched "
-                  "density/airspeed points, each root continued from the previous point)"),
+                  "density/airspeed points, each root continued from the previous point) or KE (K over the reduced "
+                  "frequencies of VELID)"),
         _id("VELID", "SID of the FLFACT that lists the airspeeds"),
         Field("NVALUE", "int", default=None, doc="number of roots reported, lowest in-vacuo frequency first "
               "(default all)", check=positive),
@@ -67,6 +68,8 @@ declare(CardSpec(
         Field("MACHID", "int", default=None, doc="PKNL: SID of the FLFACT of Mach numbers, one per airspeed "
               "(informative: the aerodynamics are AERO's; a Mach other than AERO's MACH is a warning)",
               check=positive),
+        Field("LIST", "choice", default="V", choices=("V", "K"), doc="what VELID lists: V airspeeds, K "
+              "reduced frequencies k = omega REFC / (2 V) (Nastran's K method; METHOD K or KE only, KE always K)"),
     ),
     key=("SID",), linear_block=False, group="flutter", example="FLUTTER,1,PK,10",
 ))

@@ -266,6 +266,12 @@ def write_deck(m: ImportedModel, modes: Modes | None, out: str, sid: int | None 
             D.append(f"FLUTTER,{case.sid},PK,{case.sid}" + (f",{nv}" if nv else ""))
             D.append(f"FLFACT,{case.sid}," + ",".join(num(v) for v in vels))
         res.cards.update({"AERO": 1, "FLUTTER": 1, "FLFACT": 3 if pknl else 1})
+    elif case is not None and case.method in ("K", "KE") and case.rfreq and not (supersonic and m.panels):
+        D.append(f"AERO,0,{num(m.velocity or 1.0)},{num(case.density[0])},{num(refc)},{num(mach)}")
+        nv = str(case.nvalue) if case.nvalue else ""
+        D.append(f"FLUTTER,{case.sid},{case.method},{case.sid},{nv},,,,K")   # LIST K: reduced frequencies
+        D.append(f"FLFACT,{case.sid}," + ",".join(num(v) for v in case.rfreq))
+        res.cards.update({"AERO": 1, "FLUTTER": 1, "FLFACT": 1})
     else:
         v = abs(case.velocity[0]) if case and case.velocity else (m.velocity or 1.0)
         rho = case.density[0] if case else m.rhoref
@@ -320,8 +326,7 @@ def _choose_case(m: ImportedModel, sid: int | None, res: Written) -> FlutterCase
                          "densities as ratios to AERO's RHO (RHOREF)")
     elif case.method in ("K", "KE"):
         res.notes.append(f"FLUTTER {case.sid} method {case.method} lists reduced frequencies "
-                         f"{case.rfreq}, not airspeeds: no FLUTTER card written (add FLUTTER/FLFACT "
-                         "airspeeds, PK)")
+                         f"{case.rfreq}: written as FLUTTER {case.method} with LIST K (first density)")
     else:
         if len(case.density) > 1 or len(case.mach) > 1:
             res.notes.append(f"FLUTTER {case.sid} PK lists {len(case.density)} densities and {len(case.mach)} "

@@ -12,6 +12,7 @@ import numpy as np
 
 from ...errors import DeckError
 from .analysis import flutter_analysis
+from .klist import klist_analysis
 from .pknl import pknl_analysis
 from .result import FlutterResult
 
@@ -60,8 +61,12 @@ def flutter(deck_or_path: Any, overrides: Mapping[str, Any] | None = None, sid: 
         have = ", ".join(str(c["SID"]) for c in deck.all("FLFACT")) or "none"
         raise fc.error("VELID", f"no FLFACT with SID {velid} (the deck has {have})")
     velocities = flfact_values(ff)
+    meth = (method or fc["METHOD"]).upper()
+    klist = meth == "KE" or (meth == "K" and fc.get("LIST") == "K")
+    if fc.get("LIST") == "K" and meth not in ("K", "KE"):
+        raise fc.error("LIST", f"LIST K (reduced frequencies) is for METHOD K or KE, not {meth}")
     if np.any(velocities <= 0):
-        raise ff.error(None, "airspeeds must be > 0")
+        raise ff.error(None, "reduced frequencies must be > 0" if klist else "airspeeds must be > 0")
     model = build(deck)
     if model.aero is None:
         raise DeckError("FLUTTER needs aerodynamics: a QHHFILE, QHH or STRIPTH card", file=deck.path)
@@ -69,7 +74,11 @@ def flutter(deck_or_path: Any, overrides: Mapping[str, Any] | None = None, sid: 
     nvalue = fc.get("NVALUE")
     if nvalue is not None and nvalue > n:
         raise fc.error("NVALUE", f"NVALUE {nvalue} exceeds the number of modes ({n})")
-    meth = (method or fc["METHOD"]).upper()
+    if klist:
+        res = klist_analysis(model.structure, model.aero, model.refc, model.density, velocities, method=meth,
+                             nvalue=nvalue)
+        res.deck = os.fspath(deck.path)
+        return res
     if meth == "PKNL":
         res = _pknl(deck, fc, model, velocities, nvalue)
         res.deck = os.fspath(deck.path)

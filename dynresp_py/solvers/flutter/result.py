@@ -36,6 +36,7 @@ class FlutterResult:
     deck: str = ""
     point_density: np.ndarray | None = None     # PKNL: the density of each point of the list
     crossing_density: np.ndarray | None = None  # PKNL: the density at each crossing (nc,)
+    root_velocity: np.ndarray | None = None     # K / KE over reduced frequencies: each root's airspeed
 
     @property
     def nroots(self) -> int:
@@ -60,7 +61,8 @@ class FlutterResult:
     def summary_text(self, table: bool = True) -> str:
         """The printed report: the V-g-f table per root, then the flutter and divergence points."""
         out: list[str] = []
-        names = {"PK": "p-k", "G": "g-method", "K": "K method", "PKNL": "p-k, matched points (PKNL)"}
+        names = {"PK": "p-k", "G": "g-method", "K": "K method", "PKNL": "p-k, matched points (PKNL)",
+                 "KE": "K method (KE)"}
         out.append(f"Flutter analysis ({names.get(self.method, self.method)}), density {self.density:g}, "
                    f"REFC {self.refc:g}, {len(self.velocity)} velocities, {self.nroots} roots")
         if table:
@@ -69,7 +71,8 @@ class FlutterResult:
                 out.append(f"root {r + 1}")
                 dh = "" if self.point_density is None else f" {'density':>12s}"
                 out.append(f"  {'velocity':>12s}{dh} {'damping g':>12s} {'freq Hz':>12s} {'k':>10s}")
-                for i, v in enumerate(self.velocity):
+                vel = self.velocity if self.root_velocity is None else self.root_velocity[:, r]
+                for i, v in enumerate(vel):
                     flag = "" if self.converged[i, r] else "  (not converged)"
                     d = "" if self.point_density is None else f" {self.point_density[i]:12.5g}"
                     out.append(f"  {v:12.5g}{d} {self.damping[i, r]:12.5f} {self.frequency[i, r]:12.5g} "
