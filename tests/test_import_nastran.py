@@ -396,12 +396,12 @@ def test_plate_eigenvalue_table_f06_vs_op2() -> None:
 
 
 def test_plate_deck_runs_flutter(plate) -> None:  # noqa: ANN001
-    """`dynresp flutter OUT.dat` takes the written deck as it is (PK over the PKNL velocities)."""
+    """`dynresp flutter OUT.dat` takes the written deck as it is (FLUTTER PKNL: the 93 matched points)."""
     from dynresp_py.solvers.flutter import flutter
 
     out, _ = plate
     res = flutter(str(out))
-    assert res.velocity.size == 54 and res.damping.shape == (54, 2)
+    assert res.method == "PKNL" and res.velocity.size == 93 and res.damping.shape == (93, 2)
     assert np.all(np.isfinite(res.damping))
 
 

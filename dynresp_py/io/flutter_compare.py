@@ -63,11 +63,18 @@ def curve_closeness(res: Any, tables: list[Any]) -> list[dict[str, Any]]:
     out = []
     for tab in tables:
         dg, df = [], []
-        for xi, gi, fi, pi in zip(_table_x(tab, what), tab.damping, tab.frequency, tab.eigenvalue, strict=True):
-            i = int(np.argmin(np.abs(x - xi)))
-            if abs(x[i] - xi) > 1e-5 * max(abs(xi), 1e-30):
-                continue            # compared only where the result has the same point
-            r = int(np.argmin(np.abs(P[i] - pi)))
+        for xi, ki, gi, fi, pi in zip(_table_x(tab, what), tab.kfreq, tab.damping, tab.frequency, tab.eigenvalue,
+                                      strict=True):
+            if getattr(res, "root_velocity", None) is not None:    # K / KE: same k, nearest frequency
+                i = int(np.argmin(np.abs(res.kfreq[:, 0] - ki)))
+                if abs(res.kfreq[i, 0] - ki) > 1e-3 * ki:
+                    continue
+                r = int(np.argmin(np.abs(F[i] - fi)))
+            else:
+                i = int(np.argmin(np.abs(x - xi)))
+                if abs(x[i] - xi) > 1e-5 * max(abs(xi), 1e-30):
+                    continue            # compared only where the result has the same point
+                r = int(np.argmin(np.abs(P[i] - pi)))
             g_here, f_here = gn[i, r], F[i, r]
             if fi > 0 and f_here > 0:
                 dg.append(abs(g_here - gi))
@@ -82,8 +89,9 @@ def first_crossing(tables: list[Any]) -> tuple[float, float, float | None] | Non
     """Nastran's first crossing of g through zero along the list (velocity, Hz, density or None)."""
     best = None
     for tab in tables:
-        for i, c in enumerate(tab.crossings()):
-            del i
+        if np.ptp(tab.kfreq) == 0 and np.ptp(np.abs(tab.velocity)) > 0 and len(tab.kfreq) > 1:
+            continue    # a K table of one reduced frequency lists different roots, not one root's curve
+        for c in tab.crossings():
             idx = _crossing_index(tab, c)
             if best is None or idx < best[0]:
                 best = (idx, c)
@@ -134,10 +142,12 @@ def plot_compare(res: Any, tables: list[Any], path: str, title: str = "", label:
     gn = nastran_damping(res)
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 7.5), sharex=True)
+    rv = getattr(res, "root_velocity", None)
     for r in range(gn.shape[1]):
         c = colors[r % len(colors)]
-        ax1.plot(x[o], gn[o, r], "-", color=c, lw=1.5, label=f"dynresp root {r + 1}")
-        ax2.plot(x[o], np.asarray(res.frequency)[o, r], "-", color=c, lw=1.5)
+        xr, orr = (x, o) if rv is None else (rv[:, r], np.argsort(rv[:, r]))
+        ax1.plot(xr[orr], gn[orr, r], "-", color=c, lw=1.5, label=f"dynresp root {r + 1}")
+        ax2.plot(xr[orr], np.asarray(res.frequency)[orr, r], "-", color=c, lw=1.5)
     overlay_tables(ax1, ax2, tables, what, label, colors)
     ax1.axhline(0.0, color="0.5", lw=0.8)
     ax1.set_ylabel("damping g (real roots: Nastran's g / ln 2 convention)")
