@@ -250,33 +250,7 @@ def write_deck(m: ImportedModel, modes: Modes | None, out: str, sid: int | None 
         D.append(f"QHHFILE,{os.path.basename(qpath)}")
         res.cards["QHHFILE"] += 1
     refc = m.refc if m.refc else 1.0
-    if case is not None and case.method in ("PK", "PKNL", "PKS", "PKNLS") and not (supersonic and m.panels):
-        vels = [abs(v) for v in case.velocity]
-        pknl = case.method.startswith("PKNL") and len(case.density) == len(vels)
-        rho = (m.rhoref or case.density[0]) if pknl else case.density[0]
-        D.append(f"AERO,0,{num(vels[0])},{num(rho)},{num(refc)},{num(mach)}")
-        nv = str(case.nvalue) if case.nvalue else ""
-        if pknl:   # matched points: DENS = density ratios to AERO's RHO (RHOREF), MACHID the Mach numbers
-            D.append(f"FLUTTER,{case.sid},PKNL,{case.sid},{nv},,{case.sid + 1},{case.sid + 2}")
-            D.append(f"FLFACT,{case.sid}," + ",".join(num(v) for v in vels))
-            D.append(f"FLFACT,{case.sid + 1}," + ",".join(num(d / rho) for d in case.density))
-            mm = list(case.mach) if len(case.mach) == len(vels) else [mach] * len(vels)
-            D.append(f"FLFACT,{case.sid + 2}," + ",".join(num(x) for x in mm))
-        else:
-            D.append(f"FLUTTER,{case.sid},PK,{case.sid}" + (f",{nv}" if nv else ""))
-            D.append(f"FLFACT,{case.sid}," + ",".join(num(v) for v in vels))
-        res.cards.update({"AERO": 1, "FLUTTER": 1, "FLFACT": 3 if pknl else 1})
-    elif case is not None and case.method in ("K", "KE") and case.rfreq and not (supersonic and m.panels):
-        D.append(f"AERO,0,{num(m.velocity or 1.0)},{num(case.density[0])},{num(refc)},{num(mach)}")
-        nv = str(case.nvalue) if case.nvalue else ""
-        D.append(f"FLUTTER,{case.sid},{case.method},{case.sid},{nv},,,,K")   # LIST K: reduced frequencies
-        D.append(f"FLFACT,{case.sid}," + ",".join(num(v) for v in case.rfreq))
-        res.cards.update({"AERO": 1, "FLUTTER": 1, "FLFACT": 1})
-    else:
-        v = abs(case.velocity[0]) if case and case.velocity else (m.velocity or 1.0)
-        rho = case.density[0] if case else m.rhoref
-        D.append(f"AERO,0,{num(v)},{num(rho)},{num(refc)},{num(mach if mach < 1 else 0.0)}")
-        res.cards["AERO"] += 1
+    D.extend(_flutter_cards(m, case, mach, refc, supersonic, res))
     # --- write all or nothing -----------------------------------------------------------
     files = {out: D, base + "_structure.inc": S}
     if m.panels:
@@ -306,6 +280,43 @@ def write_deck(m: ImportedModel, modes: Modes | None, out: str, sid: int | None 
     res.paths = [p for _, p in tmp]
     res.flutter = case
     return res
+
+
+
+def _flutter_cards(m: ImportedModel, case: FlutterCase | None, mach: float, refc: float, supersonic: bool,
+                   res: Written) -> list[str]:
+    """AERO, FLUTTER and FLFACT for the chosen flutter case: PK over its airspeeds, PKNL as matched
+    points (DENS = density ratios to AERO's RHO, Nastran's RHOREF), K / KE with LIST K (reduced
+    frequencies); without a case (or supersonic panels) only AERO."""
+    D: list[str] = []
+    if case is not None and case.method in ("PK", "PKNL", "PKS", "PKNLS") and not (supersonic and m.panels):
+        vels = [abs(v) for v in case.velocity]
+        pknl = case.method.startswith("PKNL") and len(case.density) == len(vels)
+        rho = (m.rhoref or case.density[0]) if pknl else case.density[0]
+        D.append(f"AERO,0,{num(vels[0])},{num(rho)},{num(refc)},{num(mach)}")
+        nv = str(case.nvalue) if case.nvalue else ""
+        if pknl:   # matched points: DENS = density ratios to AERO's RHO (RHOREF), MACHID the Mach numbers
+            D.append(f"FLUTTER,{case.sid},PKNL,{case.sid},{nv},,{case.sid + 1},{case.sid + 2}")
+            D.append(f"FLFACT,{case.sid}," + ",".join(num(v) for v in vels))
+            D.append(f"FLFACT,{case.sid + 1}," + ",".join(num(d / rho) for d in case.density))
+            mm = list(case.mach) if len(case.mach) == len(vels) else [mach] * len(vels)
+            D.append(f"FLFACT,{case.sid + 2}," + ",".join(num(x) for x in mm))
+        else:
+            D.append(f"FLUTTER,{case.sid},PK,{case.sid}" + (f",{nv}" if nv else ""))
+            D.append(f"FLFACT,{case.sid}," + ",".join(num(v) for v in vels))
+        res.cards.update({"AERO": 1, "FLUTTER": 1, "FLFACT": 3 if pknl else 1})
+    elif case is not None and case.method in ("K", "KE") and case.rfreq and not (supersonic and m.panels):
+        D.append(f"AERO,0,{num(m.velocity or 1.0)},{num(case.density[0])},{num(refc)},{num(mach)}")
+        nv = str(case.nvalue) if case.nvalue else ""
+        D.append(f"FLUTTER,{case.sid},{case.method},{case.sid},{nv},,,,K")   # LIST K: reduced frequencies
+        D.append(f"FLFACT,{case.sid}," + ",".join(num(v) for v in case.rfreq))
+        res.cards.update({"AERO": 1, "FLUTTER": 1, "FLFACT": 1})
+    else:
+        v = abs(case.velocity[0]) if case and case.velocity else (m.velocity or 1.0)
+        rho = case.density[0] if case else m.rhoref
+        D.append(f"AERO,0,{num(v)},{num(rho)},{num(refc)},{num(mach if mach < 1 else 0.0)}")
+        res.cards["AERO"] += 1
+    return D
 
 
 def _choose_case(m: ImportedModel, sid: int | None, res: Written) -> FlutterCase | None:
