@@ -5,7 +5,9 @@ Im p), ``frequency`` (nv, nr) in Hz, ``crossings`` (nc, 3): velocity, frequency 
 number, in order of velocity. Extensions: ``kfreq`` (nv, nr) reduced frequency
 ``omega REFC / (2V)``, ``eigenvalue`` (nv, nr) complex p (1/s), ``converged`` (nv, nr),
 ``divergence`` (nd, 2): velocity, root number; ``vectors`` (nv, n, nr) complex root
-eigenvectors. Root numbers are 1-based (attribute ``root_index_base`` = 1).
+eigenvectors; PKNL: ``point_density`` (nv,) and ``crossing_density`` (nc,); K / KE over reduced
+frequencies: ``root_velocity`` (nv, nr), each root's airspeed. Root numbers are 1-based (attribute
+``root_index_base`` = 1).
 """
 
 from __future__ import annotations
@@ -36,6 +38,9 @@ def write_flutter(res: FlutterResult, path: str | os.PathLike[str]) -> None:
         g.create_dataset("converged", data=np.asarray(res.converged, dtype=bool))
         g.create_dataset("divergence", data=np.asarray(res.divergences, dtype=float).reshape(-1, 2))
         g.create_dataset("vectors", data=np.asarray(res.vectors, dtype=complex))
+        for name in ("point_density", "crossing_density", "root_velocity"):   # PKNL; K / KE over k
+            if getattr(res, name, None) is not None:
+                g.create_dataset(name, data=np.asarray(getattr(res, name), dtype=float))
         g["crossings"].attrs["columns"] = "velocity,frequency_hz,root"
         g["divergence"].attrs["columns"] = "velocity,root"
         g.attrs["method"] = res.method
@@ -79,4 +84,5 @@ def read_flutter(path: str | os.PathLike[str]) -> FlutterResult:
             vectors=get("vectors", np.zeros((len(v), 0, d.shape[1]), complex)),
             density=float(g.attrs.get("density", np.nan)), refc=float(g.attrs.get("refc", np.nan)),
             warnings=[w for w in str(g.attrs.get("warnings", "")).split("\n") if w],
-            deck=str(f.attrs.get("deck", "")))
+            deck=str(f.attrs.get("deck", "")), point_density=get("point_density", None),
+            crossing_density=get("crossing_density", None), root_velocity=get("root_velocity", None))
