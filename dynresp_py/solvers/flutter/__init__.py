@@ -26,6 +26,12 @@ Methods (``method``):
     each root solved at the ``k`` whose velocity ``omega L / k`` is the requested one;
     ``g`` is the structural damping required for harmonic motion (GC is not used).
 
+``PKNL``
+    Nastran's p-k over matched (density, airspeed) points in list order, each root continued
+    from the previous point (:mod:`.pknl`).
+``K`` / ``KE`` over reduced frequencies
+    Nastran's K method at a list of k, each root with its own airspeed ``omega L / k`` (:mod:`.klist`).
+
 At a crossing of ``g`` through zero all three give the same point (the equations are
 exact there). Roots are tracked across airspeeds by eigenvector correlation (MAC) plus
 eigenvalue proximity, assigned one-to-one with ``scipy.optimize.linear_sum_assignment``
@@ -45,6 +51,9 @@ from __future__ import annotations
 from .analysis import flutter_analysis
 from .deck_entry import flfact_values, flutter
 from .eigenproblem import METHODS
+from .klist import klist_analysis
+from .pknl import pknl_analysis
 from .result import FlutterResult
 
-__all__ = ["METHODS", "FlutterResult", "flfact_values", "flutter", "flutter_analysis"]
+__all__ = ["METHODS", "FlutterResult", "flfact_values", "flutter", "flutter_analysis", "klist_analysis",
+           "pknl_analysis"]
