@@ -16,7 +16,7 @@ direction).
 :func:`write_deck` is a sequence of named steps, one per part of the output: structure
 (:func:`_modes_lines` or :func:`_matrix_lines`, then :func:`_phi_lines`), aero
 (:func:`_aero_lines`: grids, panels, splines, MKAERO1, AEROS), main deck (:func:`_main_lines`
-with :func:`_flutter_lines`), and :func:`_write_all`.
+with :func:`_flutter_cards`), and :func:`_write_all`.
 """
 
 from __future__ import annotations
@@ -263,34 +263,8 @@ def _main_lines(m: ImportedModel, base: str, case: FlutterCase | None, mach: flo
         qpath = base + "_qhh.h5"
         D.append(f"QHHFILE,{os.path.basename(qpath)}")
         res.cards["QHHFILE"] += 1
-    D += _flutter_lines(m, case, mach, supersonic, res)
+    D += _flutter_cards(m, case, mach, m.refc if m.refc else 1.0, supersonic, res)
     return D, qpath
-
-
-def _flutter_lines(m: ImportedModel, case: FlutterCase | None, mach: float, supersonic: bool, res: Written
-                   ) -> list[str]:
-    """AERO (this project's order ACSID V RHO REFC MACH) and FLUTTER / FLFACT for a p-k case."""
-    refc = m.refc if m.refc else 1.0
-    D = []
-    if case is not None and case.method in ("PK", "PKNL", "PKS", "PKNLS") and not (supersonic and m.panels):
-        vels = [abs(v) for v in case.velocity]
-        rho = case.density[0]
-        D.append(f"AERO,0,{num(vels[0])},{num(rho)},{num(refc)},{num(mach)}")
-        D.append(f"FLUTTER,{case.sid},PK,{case.sid}" + (f",{case.nvalue}" if case.nvalue else ""))
-        vv = _dedup(vels) if case.method.startswith("PKNL") else vels
-        D.append(f"FLFACT,{case.sid}," + ",".join(num(v) for v in vv))
-        if case.method.startswith("PKNL"):
-            D.append(f"$ Nastran FLUTTER {case.sid} PKNL: {len(case.density)} matched points as the job gives them "
-                     "(densities absolute, Mach numbers, velocities):")
-            for what, vals in (("DENSITY", case.density), ("MACH", case.mach), ("VELOCITY", case.velocity)):
-                D.append(f"$ {what}: " + ",".join(num(v) for v in vals))
-        res.cards.update({"AERO": 1, "FLUTTER": 1, "FLFACT": 1})
-    else:
-        v = abs(case.velocity[0]) if case and case.velocity else (m.velocity or 1.0)
-        rho = case.density[0] if case else m.rhoref
-        D.append(f"AERO,0,{num(v)},{num(rho)},{num(refc)},{num(mach if mach < 1 else 0.0)}")
-        res.cards["AERO"] += 1
-    return D
 
 
 def _write_all(files: dict[str, list[str]], qmodel: ImportedModel | None, qpath: str | None, out: str
@@ -321,12 +295,41 @@ def _write_all(files: dict[str, list[str]], qmodel: ImportedModel | None, qpath:
     return [p for _, p in tmp]
 
 
-def _dedup(v: list[float]) -> list[float]:
-    out: list[float] = []
-    for x in v:
-        if not out or x != out[-1]:
-            out.append(x)
-    return out
+
+def _flutter_cards(m: ImportedModel, case: FlutterCase | None, mach: float, refc: float, supersonic: bool,
+                   res: Written) -> list[str]:
+    """AERO, FLUTTER and FLFACT for the chosen flutter case: PK over its airspeeds, PKNL as matched
+    points (DENS = density ratios to AERO's RHO, Nastran's RHOREF), K / KE with LIST K (reduced
+    frequencies); without a case (or supersonic panels) only AERO."""
+    D: list[str] = []
+    if case is not None and case.method in ("PK", "PKNL", "PKS", "PKNLS") and not (supersonic and m.panels):
+        vels = [abs(v) for v in case.velocity]
+        pknl = case.method.startswith("PKNL") and len(case.density) == len(vels)
+        rho = (m.rhoref or case.density[0]) if pknl else case.density[0]
+        D.append(f"AERO,0,{num(vels[0])},{num(rho)},{num(refc)},{num(mach)}")
+        nv = str(case.nvalue) if case.nvalue else ""
+        if pknl:   # matched points: DENS = density ratios to AERO's RHO (RHOREF), MACHID the Mach numbers
+            D.append(f"FLUTTER,{case.sid},PKNL,{case.sid},{nv},,{case.sid + 1},{case.sid + 2}")
+            D.append(f"FLFACT,{case.sid}," + ",".join(num(v) for v in vels))
+            D.append(f"FLFACT,{case.sid + 1}," + ",".join(num(d / rho) for d in case.density))
+            mm = list(case.mach) if len(case.mach) == len(vels) else [mach] * len(vels)
+            D.append(f"FLFACT,{case.sid + 2}," + ",".join(num(x) for x in mm))
+        else:
+            D.append(f"FLUTTER,{case.sid},PK,{case.sid}" + (f",{nv}" if nv else ""))
+            D.append(f"FLFACT,{case.sid}," + ",".join(num(v) for v in vels))
+        res.cards.update({"AERO": 1, "FLUTTER": 1, "FLFACT": 3 if pknl else 1})
+    elif case is not None and case.method in ("K", "KE") and case.rfreq and not (supersonic and m.panels):
+        D.append(f"AERO,0,{num(m.velocity or 1.0)},{num(case.density[0])},{num(refc)},{num(mach)}")
+        nv = str(case.nvalue) if case.nvalue else ""
+        D.append(f"FLUTTER,{case.sid},{case.method},{case.sid},{nv},,,,K")   # LIST K: reduced frequencies
+        D.append(f"FLFACT,{case.sid}," + ",".join(num(v) for v in case.rfreq))
+        res.cards.update({"AERO": 1, "FLUTTER": 1, "FLFACT": 1})
+    else:
+        v = abs(case.velocity[0]) if case and case.velocity else (m.velocity or 1.0)
+        rho = case.density[0] if case else m.rhoref
+        D.append(f"AERO,0,{num(v)},{num(rho)},{num(refc)},{num(mach if mach < 1 else 0.0)}")
+        res.cards["AERO"] += 1
+    return D
 
 
 def _choose_case(m: ImportedModel, sid: int | None, res: Written) -> FlutterCase | None:
@@ -343,13 +346,11 @@ def _choose_case(m: ImportedModel, sid: int | None, res: Written) -> FlutterCase
                             file=m.source)
     if case.method.startswith("PKNL"):
         res.notes.append(f"FLUTTER {case.sid} PKNL ({len(case.density)} matched density/Mach/velocity points, "
-                         f"density {min(case.density):.6g} to {max(case.density):.6g}): written as PK at the first "
-                         "point's density over its velocities; the matched-point sweep is not yet a deck card "
-                         "(run it with --set AERO.RHO=... per point)")
+                         f"density {min(case.density):.6g} to {max(case.density):.6g}): written as FLUTTER PKNL, "
+                         "densities as ratios to AERO's RHO (RHOREF)")
     elif case.method in ("K", "KE"):
         res.notes.append(f"FLUTTER {case.sid} method {case.method} lists reduced frequencies "
-                         f"{case.rfreq}, not airspeeds: no FLUTTER card written (add FLUTTER/FLFACT "
-                         "airspeeds, PK)")
+                         f"{case.rfreq}: written as FLUTTER {case.method} with LIST K (first density)")
     else:
         if len(case.density) > 1 or len(case.mach) > 1:
             res.notes.append(f"FLUTTER {case.sid} PK lists {len(case.density)} densities and {len(case.mach)} "
