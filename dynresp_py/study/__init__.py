@@ -122,6 +122,79 @@ def _local_factory(jobs: int) -> Any:
     return make
 
 
+def _select_shard(spec: StudySpec, shard: str | tuple[int, int] | None,
+                  output: str | None) -> tuple[list[Point], str, str]:
+    """(points, shard text "I/N" or "", output file) of a study or of one shard of it."""
+    points = spec.points()
+    if shard is None:
+        return points, "", spec.output
+    i, n = parse_shard(shard) if isinstance(shard, str) else shard
+    out = spec.output if output is not None else f"{os.path.splitext(spec.output)[0]}.shard-{i}-of-{n}.h5"
+    return shard_points(points, i, n), f"{i}/{n}", out
+
+
+def _open_store(out: str, digests: dict[str, str], retry_failed: bool) -> RunStore:
+    """The runs already in ``out`` (none when it does not exist), without stale or (``retry_failed``)
+    failed ones."""
+    if not os.path.exists(out):
+        return RunStore()
+    recs, attrs = read_runs(out)
+    store = RunStore(_drop_stale(recs, attrs, digests))
+    if retry_failed:
+        k = store.drop_failed()
+        if k:
+            log.info("%d failed run(s) will be made again", k)
+    log.info("resuming from %s: %d run(s) stored", out, len(store))
+    return store
+
+
+def _validate_series(spec: StudySpec, points: list[Point], runner: Any) -> None:
+    """Let the runner check each series' deck with its first point's overrides before any run (a
+    mistake is a DeckError naming the series and the study file)."""
+    validate = getattr(runner, "validate", None)
+    if validate is None:
+        return
+    for s in spec.series:
+        pts = [p for p in points if p.series is s]
+        if pts:
+            ov = pts[0].overrides()
+            if spec.boundary is not None:
+                ov[spec.boundary.field] = spec.boundary.low
+            try:
+                validate(s.deck, ov)
+            except DeckError as e:
+                who = f"series {s.name!r}, " if s.name else ""
+                raise DeckError(f"{who}{e}", file=spec.source) from None
+
+
+def _executor(spec: StudySpec, jobs: int | None, scheduler: str | None) -> tuple[Any, int, Any]:
+    """(executor factory, capacity, Dask client or None): a Dask scheduler when one is named (here
+    or in the study), else ``jobs`` local worker processes (default: the study's, else the cores)."""
+    scheduler = scheduler if scheduler is not None else spec.scheduler
+    if not scheduler:
+        njobs = jobs if jobs is not None else (spec.jobs or os.cpu_count() or 1)
+        return _local_factory(njobs), njobs, None
+    try:
+        from distributed import Client
+
+        client = Client(scheduler, timeout="20s", set_as_default=False)
+    except OSError as e:
+        raise UsageError(f"cannot reach the Dask scheduler at {scheduler}: {e}", option="scheduler") from None
+    capacity = max(1, sum(client.nthreads().values()))
+
+    def factory() -> cf.Executor:
+        return client.get_executor(pure=False)
+
+    log.info("Dask scheduler %s: %d worker thread(s)", scheduler, capacity)
+    return factory, capacity, client
+
+
+def _write_companions(out: str, spec: StudySpec, points: list[Point], results: dict[int, PointResult]) -> None:
+    csv_path, png_path = _companions(out)
+    write_csv(csv_path, spec, points, results)
+    write_plot(png_path, spec, points, results)
+
+
 def run_study(study: str | os.PathLike[str] | StudySpec, *, runner: Any = None, jobs: int | None = None,
               scheduler: str | None = None, shard: str | tuple[int, int] | None = None,
               output: str | None = None, progress: bool = False, plot: bool = True,
@@ -142,64 +215,13 @@ def run_study(study: str | os.PathLike[str] | StudySpec, *, runner: Any = None, 
     if isinstance(study, StudySpec) and output is not None:
         spec.output = os.path.abspath(output)
     runner = IOMRunner() if runner is None else runner
-    points = spec.points()
-    shard_text = ""
-    out = spec.output
-    if shard is not None:
-        i, n = parse_shard(shard) if isinstance(shard, str) else shard
-        points = shard_points(points, i, n)
-        shard_text = f"{i}/{n}"
-        if output is None:
-            out = f"{os.path.splitext(spec.output)[0]}.shard-{i}-of-{n}.h5"
+    points, shard_text, out = _select_shard(spec, shard, output)
     from ..deck.deck import source_digest
 
     spec.digests = {se.name: source_digest(se.deck) for se in spec.series}
-    store = RunStore()
-    if os.path.exists(out):
-        recs, attrs = read_runs(out)
-        recs = _drop_stale(recs, attrs, spec.digests)
-        store = RunStore(recs)
-        if retry_failed:
-            k = store.drop_failed()
-            if k:
-                log.info("%d failed run(s) will be made again", k)
-        log.info("resuming from %s: %d run(s) stored", out, len(store))
-    validate = getattr(runner, "validate", None)
-    if validate is not None:
-        for s in spec.series:
-            pts = [p for p in points if p.series is s]
-            if pts:
-                ov = pts[0].overrides()
-                if spec.boundary is not None:
-                    ov[spec.boundary.field] = spec.boundary.low
-                try:
-                    validate(s.deck, ov)
-                except DeckError as e:
-                    who = f"series {s.name!r}, " if s.name else ""
-                    raise DeckError(f"{who}{e}", file=spec.source) from None
-
-    scheduler = scheduler if scheduler is not None else spec.scheduler
-    client = None
-    if scheduler:
-        try:
-            from distributed import Client
-
-            client = Client(scheduler, timeout="20s", set_as_default=False)
-        except OSError as e:
-            raise UsageError(f"cannot reach the Dask scheduler at {scheduler}: {e}",
-                             option="scheduler") from None
-        capacity = max(1, sum(client.nthreads().values()))
-        cl = client
-
-        def factory() -> cf.Executor:
-            return cl.get_executor(pure=False)
-
-        log.info("Dask scheduler %s: %d worker thread(s)", scheduler, capacity)
-    else:
-        njobs = jobs if jobs is not None else (spec.jobs or os.cpu_count() or 1)
-        capacity = njobs
-        factory = _local_factory(njobs)
-
+    store = _open_store(out, spec.digests, retry_failed)
+    _validate_series(spec, points, runner)
+    factory, capacity, client = _executor(spec, jobs, scheduler)
     bar = _Progress(progress)
 
     def checkpoint(results: dict[int, PointResult], final: bool) -> None:
@@ -215,9 +237,7 @@ def run_study(study: str | os.PathLike[str] | StudySpec, *, runner: Any = None, 
             client.close()
     complete = all(r.complete for r in results.values())
     if plot:
-        csv_path, png_path = _companions(out)
-        write_csv(csv_path, spec, points, results)
-        write_plot(png_path, spec, points, results)
+        _write_companions(out, spec, points, results)
     st = engine.stats
     log.info("%d point(s), %d run(s): %d computed, %d reused, %d failed, %.1f s; wrote %s",
              len(points), st.computed + st.reused, st.computed, st.reused, st.failed, st.wall, out)
@@ -283,9 +303,7 @@ def merge_shards(output: str, shards: list[str], plot: bool = True) -> StudyOutc
     except MissingRuns as e:
         raise DeckError(f"cannot merge: {e}", card="--merge") from None
     if plot:
-        csv_path, png_path = _companions(spec.output)
-        write_csv(csv_path, spec, points, results)
-        write_plot(png_path, spec, points, results)
+        _write_companions(spec.output, spec, points, results)
     log.info("merged %d shard file(s): %d point(s), %d run(s); wrote %s", len(shards), len(points),
              engine.stats.reused, spec.output)
     return StudyOutcome(spec, points, results, engine.stats, spec.output, True)

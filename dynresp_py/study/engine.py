@@ -169,122 +169,164 @@ def _fmt(x: float) -> str:
     return f"{x:.6g}"
 
 
-def boundary_process(point: Point, b: Boundary) -> ProcessGen:
-    """Bisection on ``b.field`` with checked (and optionally widened) ends.
+@dataclass
+class _End:
+    """One checked end of a bracket: its value, its classification and the run that decided it."""
+
+    value: float
+    cls: str
+    rec: RunRecord
+
+
+SettleGen = Generator[tuple[list[RunRequest], int], list[RunRecord], tuple[str, RunRecord]]
+
+
+class _Bisection:
+    """The runs of one boundary point: check the ends, widen a wrong one, bisect to ``tol``.
 
     Invariant once the ends are checked: ``lo`` is stable and ``hi`` unstable. Each
     step halves the bracket until ``hi - lo <= tol``; the boundary is its midpoint.
     """
-    res = PointResult(point.index)
-    f = b.field
-    step = 0
-    notes: list[str] = []
 
-    def req(v: float) -> RunRequest:
-        return _request(point, {f: v})
+    def __init__(self, point: Point, b: Boundary) -> None:
+        self.point = point
+        self.b = b
+        self.f = b.field
+        self.res = PointResult(point.index)
+        self.step = 0
+        self.notes: list[str] = []
 
-    def record(role: str, v: float, r: RunRequest, rec: RunRecord) -> str:
-        nonlocal step
-        c = classify(rec, b.unstable)
-        res.steps.append(Step(step, role, v, r.key, c))
-        step += 1
+    def request(self, v: float) -> RunRequest:
+        return _request(self.point, {self.f: v})
+
+    def remaining(self, lo: float, hi: float) -> int:
+        return bisection_steps(hi - lo, self.b.tol)
+
+    def record(self, role: str, v: float, r: RunRequest, rec: RunRecord) -> str:
+        c = classify(rec, self.b.unstable)
+        self.res.steps.append(Step(self.step, role, v, r.key, c))
+        self.step += 1
         return c
 
-    def settle(role: str, v: float, r: RunRequest, rec: RunRecord,
-               todo: int) -> Generator[tuple[list[RunRequest], int], list[RunRecord], tuple[str, RunRecord]]:
+    def settle(self, role: str, v: float, r: RunRequest, rec: RunRecord, todo: int) -> SettleGen:
         """Record a run; an ``undecided`` one is re-run with a window 2x, 4x, ... longer (up to
         ``b.max_window``); the last run made decides (still undecided: unstable)."""
-        c = record(role, v, r, rec)
+        b = self.b
+        c = self.record(role, v, r, rec)
         scale = 2.0
         while (not rec.error and rec.status == "undecided" and "undecided" not in b.unstable
                and scale <= b.max_window * (1 + 1e-12)):
-            r = _request(point, {f: v, WINDOW_KEY: scale})
+            r = _request(self.point, {self.f: v, WINDOW_KEY: scale})
             (rec,) = yield [r], todo
-            c = record("retry", v, r, rec)
-            notes.append(f"{f}={_fmt(v)} undecided, re-run with a {scale:g}x window: {rec.status or 'error'}")
+            c = self.record("retry", v, r, rec)
+            self.notes.append(f"{self.f}={_fmt(v)} undecided, re-run with a {scale:g}x window: "
+                              f"{rec.status or 'error'}")
             scale *= 2.0
         return c, rec
 
-    def failed(v: float, rec: RunRecord) -> PointResult:
-        notes.append(f"run at {f}={_fmt(v)} failed: {rec.error}")
-        res.note = "; ".join(notes)
-        res.complete = True
-        return res
+    def finish(self, note: str) -> PointResult:
+        self.res.note = note
+        self.res.complete = True
+        return self.res
 
-    def remaining(lo: float, hi: float) -> int:
-        return bisection_steps(hi - lo, b.tol)
+    def failed(self, v: float, rec: RunRecord) -> PointResult:
+        self.notes.append(f"run at {self.f}={_fmt(v)} failed: {rec.error}")
+        return self.finish("; ".join(self.notes))
 
-    lo, hi = b.low, b.high
-    rlo, rhi = req(lo), req(hi)
-    reclo, rechi = yield [rlo, rhi], remaining(lo, hi)
-    clo, reclo = yield from settle("low", lo, rlo, reclo, remaining(lo, hi))
-    chi, rechi = yield from settle("high", hi, rhi, rechi, remaining(lo, hi))
-    if clo == "error":
-        return failed(lo, reclo)
-    if chi == "error":
-        return failed(hi, rechi)
-    if clo == "unstable" and chi == "stable":
-        res.note = (f"low {f}={_fmt(lo)} is unstable ({reclo.status}) and high {f}={_fmt(hi)} is stable "
-                    f"({rechi.status}): the response is not monotonic in {f}")
-        res.complete = True
-        return res
-    width0 = hi - lo
-    k = 0
-    while clo == "unstable" or chi == "stable":
-        if k >= b.widen:
-            if clo == "unstable":
-                res.note = (f"low {f}={_fmt(lo)} is already unstable ({reclo.status}): the boundary lies "
-                            f"below the range"
-                            + ("" if b.widen else "; set boundary.widen: true to search it"))
-            else:
-                res.note = (f"high {f}={_fmt(hi)} is still stable ({rechi.status}): no boundary up to "
-                            f"{_fmt(hi)}" + ("" if b.widen else "; set boundary.widen: true to search it"))
-            if notes:
-                res.note = "; ".join([*notes, res.note])
-            res.complete = True
-            return res
-        move = width0 * 2.0**k
-        k += 1
-        if clo == "unstable":
-            new = lo - move
+    def check_ends(self) -> Generator[tuple[list[RunRequest], int], list[RunRecord], PointResult | None]:
+        """Run both ends (in one request); a failed run or a reversed pair ends the point."""
+        lo, hi, f = self.b.low, self.b.high, self.f
+        rlo, rhi = self.request(lo), self.request(hi)
+        reclo, rechi = yield [rlo, rhi], self.remaining(lo, hi)
+        clo, reclo = yield from self.settle("low", lo, rlo, reclo, self.remaining(lo, hi))
+        chi, rechi = yield from self.settle("high", hi, rhi, rechi, self.remaining(lo, hi))
+        if clo == "error":
+            return self.failed(lo, reclo)
+        if chi == "error":
+            return self.failed(hi, rechi)
+        if clo == "unstable" and chi == "stable":
+            return self.finish(f"low {f}={_fmt(lo)} is unstable ({reclo.status}) and high {f}={_fmt(hi)} is "
+                               f"stable ({rechi.status}): the response is not monotonic in {f}")
+        self.lo, self.hi = _End(lo, clo, reclo), _End(hi, chi, rechi)
+        return None
+
+    def out_of_range(self) -> PointResult:
+        """The note for a wrong end that may not be widened (any more)."""
+        f, b = self.f, self.b
+        hint = "" if b.widen else "; set boundary.widen: true to search it"
+        if self.lo.cls == "unstable":
+            note = (f"low {f}={_fmt(self.lo.value)} is already unstable ({self.lo.rec.status}): the boundary "
+                    f"lies below the range" + hint)
+        else:
+            note = (f"high {f}={_fmt(self.hi.value)} is still stable ({self.hi.rec.status}): no boundary up "
+                    f"to {_fmt(self.hi.value)}" + hint)
+        return self.finish("; ".join([*self.notes, note]) if self.notes else note)
+
+    def widen(self, move: float) -> Generator[tuple[list[RunRequest], int], list[RunRecord], PointResult | None]:
+        """Move the wrong end outward by ``move`` (halfway to ``min`` / ``max`` when that is nearer);
+        the old end, now known to be on the other side, becomes the opposite end."""
+        b = self.b
+        if self.lo.cls == "unstable":
+            side, old = "low", self.lo.value
+            new = old - move
             if b.min is not None and new < b.min:
-                new = 0.5 * (lo + b.min)
-            hi, chi, rechi = lo, clo, reclo
-            lo = new
-            r = req(lo)
-            (reclo,) = yield [r], remaining(lo, hi)
-            clo, reclo = yield from settle("widen-low", lo, r, reclo, remaining(lo, hi))
-            if clo == "error":
-                return failed(lo, reclo)
-            notes.append(f"low widened to {_fmt(lo)}")
+                new = 0.5 * (old + b.min)
+            self.hi, lo, hi = self.lo, new, old
         else:
-            new = hi + move
+            side, old = "high", self.hi.value
+            new = old + move
             if b.max is not None and new > b.max:
-                new = 0.5 * (hi + b.max)
-            lo, clo, reclo = hi, chi, rechi
-            hi = new
-            r = req(hi)
-            (rechi,) = yield [r], remaining(lo, hi)
-            chi, rechi = yield from settle("widen-high", hi, r, rechi, remaining(lo, hi))
-            if chi == "error":
-                return failed(hi, rechi)
-            notes.append(f"high widened to {_fmt(hi)}")
-    while hi - lo > b.tol:
-        mid = lo + 0.5 * (hi - lo)
-        r = req(mid)
-        (rec,) = yield [r], remaining(lo, hi) - 1
-        c, rec = yield from settle("bisect", mid, r, rec, remaining(lo, hi) - 1)
+                new = 0.5 * (old + b.max)
+            self.lo, lo, hi = self.hi, old, new
+        r = self.request(new)
+        (rec,) = yield [r], self.remaining(lo, hi)
+        c, rec = yield from self.settle(f"widen-{side}", new, r, rec, self.remaining(lo, hi))
         if c == "error":
-            return failed(mid, rec)
-        if c == "unstable":
-            hi = mid
+            return self.failed(new, rec)
+        if side == "low":
+            self.lo = _End(new, c, rec)
         else:
-            lo = mid
-    res.stable, res.unstable = lo, hi
-    res.boundary = lo + 0.5 * (hi - lo)
-    res.note = "; ".join(notes)
-    res.complete = True
-    return res
+            self.hi = _End(new, c, rec)
+        self.notes.append(f"{side} widened to {_fmt(new)}")
+        return None
+
+    def bisect(self) -> Generator[tuple[list[RunRequest], int], list[RunRecord], PointResult]:
+        """Halve the checked bracket until it is no wider than ``tol``; the boundary is its midpoint."""
+        lo, hi = self.lo.value, self.hi.value
+        while hi - lo > self.b.tol:
+            mid = lo + 0.5 * (hi - lo)
+            r = self.request(mid)
+            (rec,) = yield [r], self.remaining(lo, hi) - 1
+            c, rec = yield from self.settle("bisect", mid, r, rec, self.remaining(lo, hi) - 1)
+            if c == "error":
+                return self.failed(mid, rec)
+            if c == "unstable":
+                hi = mid
+            else:
+                lo = mid
+        self.res.stable, self.res.unstable = lo, hi
+        self.res.boundary = lo + 0.5 * (hi - lo)
+        return self.finish("; ".join(self.notes))
+
+    def process(self) -> ProcessGen:
+        done = yield from self.check_ends()
+        if done is not None:
+            return done
+        width0 = self.hi.value - self.lo.value
+        k = 0
+        while self.lo.cls == "unstable" or self.hi.cls == "stable":
+            if k >= self.b.widen:
+                return self.out_of_range()
+            done = yield from self.widen(width0 * 2.0**k)
+            k += 1
+            if done is not None:
+                return done
+        return (yield from self.bisect())
+
+
+def boundary_process(point: Point, b: Boundary) -> ProcessGen:
+    """Bisection on ``b.field`` with checked (and optionally widened) ends (see :class:`_Bisection`)."""
+    return _Bisection(point, b).process()
 
 
 def make_process(spec: StudySpec, point: Point) -> ProcessGen:
@@ -347,168 +389,215 @@ class Engine:
         self.max_batch = max(1, max_batch)
         self.stats = Stats()
 
-    # -- bookkeeping ---------------------------------------------------------------------------
     def run(self, points: list[Point]) -> dict[int, PointResult]:
         """Drive every point to its end; returns the results by point index (incomplete ones
         marked so when interrupted: :class:`StudyInterrupted` / ``KeyboardInterrupt`` propagate
         after the final checkpoint)."""
         t0 = time.perf_counter()
-        gens: dict[int, ProcessGen] = {p.index: make_process(self.spec, p) for p in points}
-        results: dict[int, PointResult] = {p.index: PointResult(p.index, note="incomplete") for p in points}
-        needs: dict[int, list[RunRequest]] = {}
-        remaining: dict[int, int] = {}
-        waiting: dict[Key, list[int]] = {}
-        queue: OrderedDict[Key, RunRequest] = OrderedDict()
-        inflight: dict[cf.Future, list[RunRequest]] = {}
-        inflight_keys: set[Key] = set()
-        retried: set[Key] = set()
-        used: set[Key] = set()
-        linear: dict[Key, Any] = {}   # request key -> linear-block group (the runner's linear_key, once)
-        executor: cf.Executor | None = None
-
-        def advance(pid: int, value: list[RunRecord] | None) -> None:
-            gen = gens[pid]
-            while True:
-                try:
-                    reqs, rem = next(gen) if value is None else gen.send(value)
-                except StopIteration as stop:
-                    results[pid] = stop.value
-                    remaining.pop(pid, None)
-                    needs.pop(pid, None)
-                    return
-                for r in reqs:
-                    if r.key in self.store and r.key not in used:
-                        used.add(r.key)
-                        self.stats.reused += 1
-                        if self.progress is not None:
-                            self.progress.update(1)
-                missing = [r for r in reqs if r.key not in self.store]
-                remaining[pid] = rem
-                if not missing:
-                    value = [self.store[r.key] for r in reqs]
-                    continue
-                needs[pid] = reqs
-                for r in missing:
-                    waiting.setdefault(r.key, []).append(pid)
-                    if r.key not in queue and r.key not in inflight_keys:
-                        queue[r.key] = r
-                return
-
-        def update_total() -> None:
-            if self.progress is not None:
-                left = len(queue) + len(inflight_keys) + sum(remaining.values())
-                total = self.progress.n + left
-                if total != self.progress.total:
-                    self.progress.total = total
-                    self.progress.refresh()
-
-        def submit() -> None:
-            nonlocal executor
-            free = self.capacity - len(inflight)
-            if free <= 0 or not queue:
-                return
-            if executor is None:
-                if self.factory is None:
-                    raise MissingRuns(self._missing_text(list(queue.values())))
-                executor = self.factory()
-            groups: OrderedDict[Any, list[RunRequest]] = OrderedDict()
-            for r in queue.values():
-                if r.key not in linear:
-                    linear[r.key] = linear_group(self.runner, r.deck, dict(r.overrides))
-                groups.setdefault(linear[r.key], []).append(r)
-            size = max(1, min(self.max_batch, math.ceil(len(queue) / free)))
-            budget = math.inf
-            if self.max_runs is not None:
-                budget = self.max_runs - self.stats.computed - len(inflight_keys)
-            for g in groups.values():
-                for i in range(0, len(g), size):
-                    if free <= 0 or budget <= 0:
-                        return
-                    chunk = g[i:i + int(min(size, budget))]
-                    budget -= len(chunk)
-                    items = [(r.series, r.deck, r.deck_label, dict(r.overrides)) for r in chunk]
-                    fut = executor.submit(run_batch, self.runner, items)
-                    inflight[fut] = chunk
-                    for r in chunk:
-                        queue.pop(r.key)
-                        inflight_keys.add(r.key)
-                    free -= 1
-
-        def finish(reqs: list[RunRequest], recs: list[RunRecord]) -> None:
-            for r, rec in zip(reqs, recs, strict=True):
-                inflight_keys.discard(r.key)
-                self.store.add(rec)
-                used.add(r.key)
-                self.stats.computed += 1
-                if rec.error:
-                    self.stats.failed += 1
-                    log.warning("run failed (%s): %s", _describe(r), rec.error)
-                if self.progress is not None:
-                    self.progress.update(1)
-            for r in reqs:
-                for pid in waiting.pop(r.key, []):
-                    if pid in needs and all(q.key in self.store for q in needs[pid]):
-                        reqs_p = needs.pop(pid)
-                        advance(pid, [self.store[q.key] for q in reqs_p])
-
+        s = _Scheduler(self, points)
         last = time.monotonic()
         try:
             for p in points:
-                advance(p.index, None)
-            update_total()
-            while queue or inflight:
-                submit()
-                update_total()
-                done, _ = cf.wait(list(inflight), return_when=cf.FIRST_COMPLETED)
+                s.resume(p.index, None)
+            s.update_total()
+            while s.busy:
+                s.submit()
+                s.update_total()
+                done, _ = cf.wait(list(s.inflight), return_when=cf.FIRST_COMPLETED)
                 broken = False
                 for fut in done:
-                    reqs = inflight.pop(fut)
-                    try:
-                        recs = fut.result()
-                    except Exception as e:  # noqa: BLE001 - a worker died or the cluster failed
-                        broken = broken or isinstance(e, concurrent.futures.process.BrokenProcessPool)
-                        for r in reqs:
-                            inflight_keys.discard(r.key)
-                        again = [r for r in reqs if r.key not in retried]
-                        for r in again:
-                            retried.add(r.key)
-                            queue[r.key] = r
-                        text = f"worker failed: {type(e).__name__}: {e}"
-                        gave_up = [r for r in reqs if r not in again]
-                        if gave_up:
-                            finish(gave_up, [RunRecord.failure(r.series, r.deck_label, dict(r.overrides),
-                                                               text) for r in gave_up])
-                        log.warning("%s (%d run(s) queued again)", text, len(again))
-                        continue
-                    finish(reqs, recs)
-                if broken and executor is not None:
-                    _shutdown(executor)
-                    executor = None
-                    for f2, reqs in list(inflight.items()):
-                        inflight.pop(f2)
-                        for r in reqs:
-                            inflight_keys.discard(r.key)
-                            queue[r.key] = r
+                    broken = s.collect(fut) or broken
+                if broken:
+                    s.restart_pool()
                 if self.checkpoint is not None and time.monotonic() - last >= self.checkpoint_every:
-                    self.checkpoint(results, False)
+                    self.checkpoint(s.results, False)
                     last = time.monotonic()
-                if self.max_runs is not None and self.stats.computed >= self.max_runs and (queue or inflight):
-                    raise StudyInterrupted(f"stopped after {self.stats.computed} run(s) (max_runs): the runs made "
-                                           "so far are saved; run the same command again to resume")
+                self._check_budget(s)
         finally:
-            for fut in inflight:
-                fut.cancel()
-            if executor is not None:
-                _shutdown(executor)
+            s.close()
             self.stats.wall = time.perf_counter() - t0
             if self.checkpoint is not None:
-                self.checkpoint(results, not (queue or inflight))
-        return results
+                self.checkpoint(s.results, not s.busy)
+        return s.results
+
+    def _check_budget(self, s: _Scheduler) -> None:
+        """Stop (as an interruption) once ``max_runs`` runs are computed and more are wanted."""
+        if self.max_runs is not None and self.stats.computed >= self.max_runs and s.busy:
+            raise StudyInterrupted(f"stopped after {self.stats.computed} run(s) (max_runs): the runs made "
+                                   "so far are saved; run the same command again to resume")
 
     def _missing_text(self, reqs: list[RunRequest]) -> str:
         shown = ", ".join(_describe(r) for r in reqs[:3])
         more = f" and {len(reqs) - 3} more" if len(reqs) > 3 else ""
         return f"{len(reqs)} run(s) are in none of the files: {shown}{more} (is a shard missing?)"
+
+
+class _Scheduler:
+    """The state of one :meth:`Engine.run`: which point waits for which run, what is queued, what
+    is in flight on the executor, and the methods that move runs between them."""
+
+    def __init__(self, engine: Engine, points: list[Point]) -> None:
+        self.e = engine
+        self.gens: dict[int, ProcessGen] = {p.index: make_process(engine.spec, p) for p in points}
+        self.results: dict[int, PointResult] = {p.index: PointResult(p.index, note="incomplete") for p in points}
+        self.needs: dict[int, list[RunRequest]] = {}      # point -> the requests it waits on
+        self.remaining: dict[int, int] = {}               # point -> runs it will still ask for
+        self.waiting: dict[Key, list[int]] = {}           # run -> the points waiting on it
+        self.queue: OrderedDict[Key, RunRequest] = OrderedDict()
+        self.inflight: dict[cf.Future, list[RunRequest]] = {}
+        self.inflight_keys: set[Key] = set()
+        self.retried: set[Key] = set()
+        self.used: set[Key] = set()
+        self.linear: dict[Key, Any] = {}   # request key -> linear-block group (the runner's linear_key, once)
+        self.executor: cf.Executor | None = None
+
+    @property
+    def busy(self) -> bool:
+        return bool(self.queue or self.inflight)
+
+    # -- points ------------------------------------------------------------------------------
+    def resume(self, pid: int, value: list[RunRecord] | None) -> None:
+        """Drive point ``pid`` with the records it asked for (None: start it) until it asks for a
+        run the store does not hold (queued) or ends; stored runs are reused on the way."""
+        gen, store = self.gens[pid], self.e.store
+        while True:
+            try:
+                reqs, rem = next(gen) if value is None else gen.send(value)
+            except StopIteration as stop:
+                self.results[pid] = stop.value
+                self.remaining.pop(pid, None)
+                self.needs.pop(pid, None)
+                return
+            self.reuse(reqs)
+            missing = [r for r in reqs if r.key not in store]
+            self.remaining[pid] = rem
+            if not missing:
+                value = [store[r.key] for r in reqs]
+                continue
+            self.needs[pid] = reqs
+            for r in missing:
+                self.waiting.setdefault(r.key, []).append(pid)
+                if r.key not in self.queue and r.key not in self.inflight_keys:
+                    self.queue[r.key] = r
+            return
+
+    def reuse(self, reqs: list[RunRequest]) -> None:
+        """Count the stored runs among ``reqs`` (once each) as reused."""
+        for r in reqs:
+            if r.key in self.e.store and r.key not in self.used:
+                self.used.add(r.key)
+                self.e.stats.reused += 1
+                if self.e.progress is not None:
+                    self.e.progress.update(1)
+
+    def update_total(self) -> None:
+        progress = self.e.progress
+        if progress is not None:
+            left = len(self.queue) + len(self.inflight_keys) + sum(self.remaining.values())
+            total = progress.n + left
+            if total != progress.total:
+                progress.total = total
+                progress.refresh()
+
+    # -- the executor ------------------------------------------------------------------------
+    def groups(self) -> OrderedDict[Any, list[RunRequest]]:
+        """The queued runs by linear-block group (runs of one group share their linear block)."""
+        groups: OrderedDict[Any, list[RunRequest]] = OrderedDict()
+        for r in self.queue.values():
+            if r.key not in self.linear:
+                self.linear[r.key] = linear_group(self.e.runner, r.deck, dict(r.overrides))
+            groups.setdefault(self.linear[r.key], []).append(r)
+        return groups
+
+    def submit(self) -> None:
+        """Hand queued runs to the executor in batches of one linear group, up to the free capacity
+        (and within ``max_runs``); the executor is made on first use."""
+        e = self.e
+        free = e.capacity - len(self.inflight)
+        if free <= 0 or not self.queue:
+            return
+        if self.executor is None:
+            if e.factory is None:
+                raise MissingRuns(e._missing_text(list(self.queue.values())))
+            self.executor = e.factory()
+        groups = self.groups()
+        size = max(1, min(e.max_batch, math.ceil(len(self.queue) / free)))
+        budget = math.inf
+        if e.max_runs is not None:
+            budget = e.max_runs - e.stats.computed - len(self.inflight_keys)
+        for g in groups.values():
+            for i in range(0, len(g), size):
+                if free <= 0 or budget <= 0:
+                    return
+                chunk = g[i:i + int(min(size, budget))]
+                budget -= len(chunk)
+                items = [(r.series, r.deck, r.deck_label, dict(r.overrides)) for r in chunk]
+                fut = self.executor.submit(run_batch, e.runner, items)
+                self.inflight[fut] = chunk
+                for r in chunk:
+                    self.queue.pop(r.key)
+                    self.inflight_keys.add(r.key)
+                free -= 1
+
+    def collect(self, fut: cf.Future) -> bool:
+        """Take the records of a finished batch; a failed batch is queued again once (then its runs
+        are failures). Returns True when the worker pool is broken."""
+        reqs = self.inflight.pop(fut)
+        try:
+            recs = fut.result()
+        except Exception as e:  # noqa: BLE001 - a worker died or the cluster failed
+            broken = isinstance(e, concurrent.futures.process.BrokenProcessPool)
+            for r in reqs:
+                self.inflight_keys.discard(r.key)
+            again = [r for r in reqs if r.key not in self.retried]
+            for r in again:
+                self.retried.add(r.key)
+                self.queue[r.key] = r
+            text = f"worker failed: {type(e).__name__}: {e}"
+            gave_up = [r for r in reqs if r not in again]
+            if gave_up:
+                self.finish(gave_up, [RunRecord.failure(r.series, r.deck_label, dict(r.overrides), text)
+                                      for r in gave_up])
+            log.warning("%s (%d run(s) queued again)", text, len(again))
+            return broken
+        self.finish(reqs, recs)
+        return False
+
+    def finish(self, reqs: list[RunRequest], recs: list[RunRecord]) -> None:
+        """Store the records of ``reqs`` and resume every point that now has all it asked for."""
+        e = self.e
+        for r, rec in zip(reqs, recs, strict=True):
+            self.inflight_keys.discard(r.key)
+            e.store.add(rec)
+            self.used.add(r.key)
+            e.stats.computed += 1
+            if rec.error:
+                e.stats.failed += 1
+                log.warning("run failed (%s): %s", _describe(r), rec.error)
+            if e.progress is not None:
+                e.progress.update(1)
+        for r in reqs:
+            for pid in self.waiting.pop(r.key, []):
+                if pid in self.needs and all(q.key in e.store for q in self.needs[pid]):
+                    reqs_p = self.needs.pop(pid)
+                    self.resume(pid, [e.store[q.key] for q in reqs_p])
+
+    def restart_pool(self) -> None:
+        """After a broken pool: drop the executor and queue every run still in flight again."""
+        if self.executor is not None:
+            _shutdown(self.executor)
+            self.executor = None
+            for f2, reqs in list(self.inflight.items()):
+                self.inflight.pop(f2)
+                for r in reqs:
+                    self.inflight_keys.discard(r.key)
+                    self.queue[r.key] = r
+
+    def close(self) -> None:
+        for fut in self.inflight:
+            fut.cancel()
+        if self.executor is not None:
+            _shutdown(self.executor)
 
 
 def _shutdown(executor: cf.Executor) -> None:

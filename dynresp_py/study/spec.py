@@ -227,13 +227,8 @@ def _unknown(ctx: _Ctx, where: str, d: dict[str, Any], allowed: tuple[str, ...])
             raise ctx.error(key, f"unknown key {k!r}; expected one of {', '.join(allowed)}")
 
 
-def load_study(path: str | os.PathLike[str], output: str | None = None) -> StudySpec:
-    """Read and validate a study file.
-
-    ``output`` (a path, relative to the current directory) replaces the file's
-    ``output``. Raises :class:`DeckError` for every mistake, naming the file and key.
-    """
-    path = os.fspath(path)
+def _read_yaml(path: str) -> tuple[Any, _Ctx]:
+    """The study file's document and its key -> line map (a read or YAML error is a DeckError)."""
     try:
         with open(path, encoding="utf-8") as fh:
             text = fh.read()
@@ -250,131 +245,175 @@ def load_study(path: str | os.PathLike[str], output: str | None = None) -> Study
     lines: dict[str, int] = {}
     if node is not None:
         _lines(node, "", lines)
-    ctx = _Ctx(path, lines)
-    if not isinstance(doc, dict):
-        raise ctx.error("", "a study file is a YAML mapping with at least 'deck' (see docs/studies.md)")
-    _unknown(ctx, "", doc, _TOP_KEYS)
-    base = os.path.dirname(os.path.abspath(path))
+    return doc, _Ctx(path, lines)
 
-    def deck_path(key: str, v: Any) -> tuple[str, str]:
-        if not isinstance(v, str) or not v.strip():
-            raise ctx.error(key, f"expected a deck file name, got {v!r}")
-        p = v if os.path.isabs(v) else os.path.join(base, v)
-        if not os.path.isfile(p):
-            raise ctx.error(key, f"deck file not found: {p}")
-        return os.path.normpath(p), v
 
+def _deck_path(ctx: _Ctx, base: str, key: str, v: Any) -> tuple[str, str]:
+    """(absolute path, path as written) of a deck named at ``key``, relative to ``base``."""
+    if not isinstance(v, str) or not v.strip():
+        raise ctx.error(key, f"expected a deck file name, got {v!r}")
+    p = v if os.path.isabs(v) else os.path.join(base, v)
+    if not os.path.isfile(p):
+        raise ctx.error(key, f"deck file not found: {p}")
+    return os.path.normpath(p), v
+
+
+def _read_series(ctx: _Ctx, doc: dict[str, Any], base: str) -> list[Series]:
+    """The series (one unnamed series when there is no ``series`` list), each with the top-level
+    ``set`` under its own."""
     top_set = _overrides(ctx, "set", doc.get("set"))
     top_deck = None
     if doc.get("deck") is not None:
-        top_deck = deck_path("deck", doc["deck"])
-
-    series: list[Series] = []
+        top_deck = _deck_path(ctx, base, "deck", doc["deck"])
     raw_series = doc.get("series")
     if raw_series is None:
         if top_deck is None:
             raise ctx.error("deck", "missing: the study needs 'deck' (or every series its own 'deck')")
-        series.append(Series("", top_deck[0], dict(top_set), top_deck[1]))
-    else:
-        if not isinstance(raw_series, list) or not raw_series:
-            raise ctx.error("series", "expected a non-empty list of {name, deck, set}")
-        for i, s in enumerate(raw_series):
-            key = f"series[{i}]"
-            if not isinstance(s, dict):
-                raise ctx.error(key, f"expected a mapping with 'name', got {s!r}")
-            _unknown(ctx, key, s, _SERIES_KEYS)
-            name = s.get("name")
-            if not isinstance(name, str | int | float) or isinstance(name, bool) or str(name) == "":
-                raise ctx.error(f"{key}.name" if "name" in s else key,
-                                "every series needs a non-empty 'name'")
-            name = str(name)
-            if any(x.name == name for x in series):
-                raise ctx.error(f"{key}.name", f"series name {name!r} is used twice")
-            if s.get("deck") is not None:
-                d = deck_path(f"{key}.deck", s["deck"])
-            elif top_deck is not None:
-                d = top_deck
-            else:
-                raise ctx.error(key, f"series {name!r} has no 'deck' and there is no top-level 'deck'")
-            ov = dict(top_set)
-            ov.update(_overrides(ctx, f"{key}.set", s.get("set")))
-            series.append(Series(name, d[0], ov, d[1]))
-
-    grid: dict[str, list[Any]] = {}
-    raw_grid = doc.get("grid")
-    if raw_grid is not None:
-        if not isinstance(raw_grid, dict):
-            raise ctx.error("grid", "expected a mapping of field address to a list of values")
-        for a, vals in raw_grid.items():
-            key = f"grid.{a}"
-            addr = _address(ctx, key, a)
-            if addr in grid:
-                raise ctx.error(key, f"{addr} is given twice")
-            if not isinstance(vals, list):
-                vals = [vals]
-            if not vals:
-                raise ctx.error(key, "expected at least one value")
-            vv = [_value(ctx, f"{key}[{j}]", x) for j, x in enumerate(vals)]
-            if len(set(map(repr, vv))) != len(vv):
-                raise ctx.error(key, "a value is repeated")
-            for s in series:
-                if addr in s.set:
-                    who = f"series {s.name!r}" if s.name else "set"
-                    raise ctx.error(key, f"{addr} is both a grid axis and fixed by {who}")
-            grid[addr] = vv
-
-    boundary = None
-    rb = doc.get("boundary")
-    if rb is not None:
-        if not isinstance(rb, dict):
-            raise ctx.error("boundary", "expected a mapping with field, low, high, tol")
-        _unknown(ctx, "boundary", rb, _BOUNDARY_KEYS)
-        for k in ("field", "low", "high", "tol"):
-            if rb.get(k) is None:
-                raise ctx.error("boundary", f"missing key {k!r}")
-        fld = _address(ctx, "boundary.field", rb["field"])
-        low = _real(ctx, "boundary.low", rb["low"])
-        high = _real(ctx, "boundary.high", rb["high"])
-        tol = _real(ctx, "boundary.tol", rb["tol"])
-        if tol <= 0:
-            raise ctx.error("boundary.tol", f"must be > 0, got {rb['tol']!r}")
-        if high <= low:
-            raise ctx.error("boundary.high", f"must be greater than low ({low:g}), got {high:g}")
-        uns = rb.get("unstable", ["divergent"])
-        if isinstance(uns, str):
-            uns = [uns]
-        if not isinstance(uns, list) or not uns:
-            raise ctx.error("boundary.unstable", f"expected a list of statuses from {', '.join(STATUSES)}")
-        for u in uns:
-            if not isinstance(u, str) or u.lower() not in STATUSES:
-                raise ctx.error("boundary.unstable",
-                                f"expected statuses from {', '.join(STATUSES)}, got {u!r}")
-        uns_t = tuple(sorted({u.lower() for u in uns}, key=STATUSES.index))
-        w = rb.get("widen", False)
-        if isinstance(w, bool):
-            widen = DEFAULT_MAX_WIDEN if w else 0
-        elif isinstance(w, int) and w >= 0:
-            widen = w
+        return [Series("", top_deck[0], dict(top_set), top_deck[1])]
+    if not isinstance(raw_series, list) or not raw_series:
+        raise ctx.error("series", "expected a non-empty list of {name, deck, set}")
+    series: list[Series] = []
+    for i, s in enumerate(raw_series):
+        key = f"series[{i}]"
+        if not isinstance(s, dict):
+            raise ctx.error(key, f"expected a mapping with 'name', got {s!r}")
+        _unknown(ctx, key, s, _SERIES_KEYS)
+        name = s.get("name")
+        if not isinstance(name, str | int | float) or isinstance(name, bool) or str(name) == "":
+            raise ctx.error(f"{key}.name" if "name" in s else key, "every series needs a non-empty 'name'")
+        name = str(name)
+        if any(x.name == name for x in series):
+            raise ctx.error(f"{key}.name", f"series name {name!r} is used twice")
+        if s.get("deck") is not None:
+            d = _deck_path(ctx, base, f"{key}.deck", s["deck"])
+        elif top_deck is not None:
+            d = top_deck
         else:
-            raise ctx.error("boundary.widen", f"expected true, false or a number of widenings, got {w!r}")
-        bmin = None if rb.get("min") is None else _real(ctx, "boundary.min", rb["min"])
-        bmax = None if rb.get("max") is None else _real(ctx, "boundary.max", rb["max"])
-        if bmin is not None and bmin > low:
-            raise ctx.error("boundary.min", f"must be <= low ({low:g}), got {bmin:g}")
-        if bmax is not None and bmax < high:
-            raise ctx.error("boundary.max", f"must be >= high ({high:g}), got {bmax:g}")
-        if fld in grid:
-            raise ctx.error("boundary.field", f"{fld} is also a grid axis")
-        for s in series:
-            if fld in s.set:
-                who = f"series {s.name!r}" if s.name else "set"
-                raise ctx.error("boundary.field", f"{fld} is also fixed by {who}")
-        mw = DEFAULT_MAX_WINDOW if rb.get("max_window") is None else _real(ctx, "boundary.max_window",
-                                                                            rb["max_window"])
-        if mw < 1:
-            raise ctx.error("boundary.max_window", f"must be >= 1 (1: no longer re-run), got {mw:g}")
-        boundary = Boundary(fld, low, high, tol, uns_t, widen, bmin, bmax, mw)
+            raise ctx.error(key, f"series {name!r} has no 'deck' and there is no top-level 'deck'")
+        ov = dict(top_set)
+        ov.update(_overrides(ctx, f"{key}.set", s.get("set")))
+        series.append(Series(name, d[0], ov, d[1]))
+    return series
 
+
+def _read_grid(ctx: _Ctx, raw_grid: Any, series: list[Series]) -> dict[str, list[Any]]:
+    """The grid axes: address -> distinct values, none of them fixed by a series."""
+    grid: dict[str, list[Any]] = {}
+    if raw_grid is None:
+        return grid
+    if not isinstance(raw_grid, dict):
+        raise ctx.error("grid", "expected a mapping of field address to a list of values")
+    for a, vals in raw_grid.items():
+        key = f"grid.{a}"
+        addr = _address(ctx, key, a)
+        if addr in grid:
+            raise ctx.error(key, f"{addr} is given twice")
+        if not isinstance(vals, list):
+            vals = [vals]
+        if not vals:
+            raise ctx.error(key, "expected at least one value")
+        vv = [_value(ctx, f"{key}[{j}]", x) for j, x in enumerate(vals)]
+        if len(set(map(repr, vv))) != len(vv):
+            raise ctx.error(key, "a value is repeated")
+        for s in series:
+            if addr in s.set:
+                who = f"series {s.name!r}" if s.name else "set"
+                raise ctx.error(key, f"{addr} is both a grid axis and fixed by {who}")
+        grid[addr] = vv
+    return grid
+
+
+def _read_unstable(ctx: _Ctx, rb: dict[str, Any]) -> tuple[str, ...]:
+    """``boundary.unstable``: the statuses that count as unstable, in :data:`STATUSES` order."""
+    uns = rb.get("unstable", ["divergent"])
+    if isinstance(uns, str):
+        uns = [uns]
+    if not isinstance(uns, list) or not uns:
+        raise ctx.error("boundary.unstable", f"expected a list of statuses from {', '.join(STATUSES)}")
+    for u in uns:
+        if not isinstance(u, str) or u.lower() not in STATUSES:
+            raise ctx.error("boundary.unstable", f"expected statuses from {', '.join(STATUSES)}, got {u!r}")
+    return tuple(sorted({u.lower() for u in uns}, key=STATUSES.index))
+
+
+def _read_widen(ctx: _Ctx, rb: dict[str, Any]) -> int:
+    """``boundary.widen``: true (the default number of widenings), false (0) or a number."""
+    w = rb.get("widen", False)
+    if isinstance(w, bool):
+        return DEFAULT_MAX_WIDEN if w else 0
+    if isinstance(w, int) and w >= 0:
+        return w
+    raise ctx.error("boundary.widen", f"expected true, false or a number of widenings, got {w!r}")
+
+
+def _read_boundary(ctx: _Ctx, rb: Any, grid: dict[str, list[Any]], series: list[Series]) -> Boundary | None:
+    """The boundary search, checked: ``low < high``, ``tol > 0``, limits outside the range, and a
+    field that is neither a grid axis nor fixed by a series."""
+    if rb is None:
+        return None
+    if not isinstance(rb, dict):
+        raise ctx.error("boundary", "expected a mapping with field, low, high, tol")
+    _unknown(ctx, "boundary", rb, _BOUNDARY_KEYS)
+    for k in ("field", "low", "high", "tol"):
+        if rb.get(k) is None:
+            raise ctx.error("boundary", f"missing key {k!r}")
+    fld = _address(ctx, "boundary.field", rb["field"])
+    low = _real(ctx, "boundary.low", rb["low"])
+    high = _real(ctx, "boundary.high", rb["high"])
+    tol = _real(ctx, "boundary.tol", rb["tol"])
+    if tol <= 0:
+        raise ctx.error("boundary.tol", f"must be > 0, got {rb['tol']!r}")
+    if high <= low:
+        raise ctx.error("boundary.high", f"must be greater than low ({low:g}), got {high:g}")
+    uns_t = _read_unstable(ctx, rb)
+    widen = _read_widen(ctx, rb)
+    bmin = None if rb.get("min") is None else _real(ctx, "boundary.min", rb["min"])
+    bmax = None if rb.get("max") is None else _real(ctx, "boundary.max", rb["max"])
+    if bmin is not None and bmin > low:
+        raise ctx.error("boundary.min", f"must be <= low ({low:g}), got {bmin:g}")
+    if bmax is not None and bmax < high:
+        raise ctx.error("boundary.max", f"must be >= high ({high:g}), got {bmax:g}")
+    if fld in grid:
+        raise ctx.error("boundary.field", f"{fld} is also a grid axis")
+    for s in series:
+        if fld in s.set:
+            who = f"series {s.name!r}" if s.name else "set"
+            raise ctx.error("boundary.field", f"{fld} is also fixed by {who}")
+    mw = DEFAULT_MAX_WINDOW if rb.get("max_window") is None else _real(ctx, "boundary.max_window",
+                                                                        rb["max_window"])
+    if mw < 1:
+        raise ctx.error("boundary.max_window", f"must be >= 1 (1: no longer re-run), got {mw:g}")
+    return Boundary(fld, low, high, tol, uns_t, widen, bmin, bmax, mw)
+
+
+def _read_output(ctx: _Ctx, doc: dict[str, Any], path: str, base: str, output: str | None) -> str:
+    """The result file: ``output`` (relative to the current directory), else the file's ``output``
+    (relative to the study), else the study file's name with ``.h5``."""
+    if output is not None:
+        return os.path.abspath(output)
+    o = doc.get("output")
+    if o is None:
+        return os.path.splitext(os.path.abspath(path))[0] + ".h5"
+    if not isinstance(o, str) or not o.strip():
+        raise ctx.error("output", f"expected a file name, got {o!r}")
+    return os.path.normpath(o if os.path.isabs(o) else os.path.join(base, o))
+
+
+def load_study(path: str | os.PathLike[str], output: str | None = None) -> StudySpec:
+    """Read and validate a study file.
+
+    ``output`` (a path, relative to the current directory) replaces the file's
+    ``output``. Raises :class:`DeckError` for every mistake, naming the file and key.
+    """
+    path = os.fspath(path)
+    doc, ctx = _read_yaml(path)
+    if not isinstance(doc, dict):
+        raise ctx.error("", "a study file is a YAML mapping with at least 'deck' (see docs/studies.md)")
+    _unknown(ctx, "", doc, _TOP_KEYS)
+    base = os.path.dirname(os.path.abspath(path))
+    series = _read_series(ctx, doc, base)
+    grid = _read_grid(ctx, doc.get("grid"), series)
+    boundary = _read_boundary(ctx, doc.get("boundary"), grid, series)
     jobs = doc.get("jobs")
     if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
         raise ctx.error("jobs", f"expected a number of worker processes >= 1, got {jobs!r}")
@@ -382,16 +421,7 @@ def load_study(path: str | os.PathLike[str], output: str | None = None) -> Study
     if sched is not None and (not isinstance(sched, str) or not sched.strip()):
         raise ctx.error("scheduler",
                         f"expected a Dask scheduler address such as tcp://host:8786, got {sched!r}")
-    if output is not None:
-        out = os.path.abspath(output)
-    else:
-        o = doc.get("output")
-        if o is None:
-            out = os.path.splitext(os.path.abspath(path))[0] + ".h5"
-        elif not isinstance(o, str) or not o.strip():
-            raise ctx.error("output", f"expected a file name, got {o!r}")
-        else:
-            out = os.path.normpath(o if os.path.isabs(o) else os.path.join(base, o))
+    out = _read_output(ctx, doc, path, base, output)
     return StudySpec(os.path.abspath(path), series, grid, boundary, jobs,
                      sched.strip() if isinstance(sched, str) else None, out, doc)
 
