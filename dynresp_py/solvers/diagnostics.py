@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -25,7 +26,52 @@ from scipy import stats as _stats
 TAIL_WARN = 0.02
 
 
-def core_stability(model: Any, lb: Any) -> dict[str, Any]:
+@dataclass
+class CoreVerdict:
+    """The verdict of :func:`core_stability` on the linear core at the run's airspeed.
+
+    ``acausal_ratio``: the largest anticausal response (last quarter of the window) relative to the
+    causal peak; ``growth``: how much it grows towards t = 0- (near / far part of that quarter);
+    ``pk_checked``: p-k was run to decide; ``structure_flutters``: with the loop's DOFs held fixed the
+    structure still flutters (no fictitious spring helps); ``message``: why it is unstable.
+    """
+
+    unstable: bool = False
+    message: str = ""
+    acausal_ratio: float = 0.0
+    growth: float = 0.0
+    pk_checked: bool = False
+    structure_flutters: bool = False
+
+
+@dataclass
+class RunDiagnostics:
+    """The figures of one run (HDF5 ``/diagnostics`` attributes, in this order) and its warnings.
+
+    ``closure_residual``, ``tail_ratio``, ``acausal_ratio``: dimensionless, relative to the peak;
+    ``k_needed``: the fictitious spring the loop needs (the block's units); ``stop_index`` the sample
+    of an early stop (-1: none) at ``stop_time`` s; ``wall_time`` s. ``warnings`` are the run's
+    (they go to ``Result.warnings``, not to the attributes).
+    """
+
+    closure_residual: float
+    tail_ratio: float
+    acausal_ratio: float
+    max_loop_iterations: int
+    unconverged_steps: int
+    k_needed: float
+    warnings: list[str] = field(default_factory=list)
+    status_reasoning: str = ""
+    stop_index: int = -1
+    stop_time: float = math.nan
+    wall_time: float = 0.0
+
+    def as_dict(self) -> dict[str, Any]:
+        """The attributes (``Result.diagnostics``): every figure except the warnings, in field order."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if f.name != "warnings"}
+
+
+def core_stability(model: Any, lb: Any) -> CoreVerdict:
     """Is the linear core stable at the run's airspeed? Returns flags, figures and a message.
 
     The IFFT of an unstable block's response is anticausal (a response at "negative" times, at the
@@ -35,7 +81,7 @@ def core_stability(model: Any, lb: Any) -> dict[str, Any]:
     is stable; otherwise the p-k method at the run's airspeed decides and names the root, and
     without aerodynamics (no p-k) a growing anticausal part decides.
     """
-    out: dict[str, Any] = {"unstable": False, "message": "", "acausal_ratio": 0.0, "growth": 0.0}
+    out = CoreVerdict()
     N = lb.h.shape[0]
     mag = np.concatenate([np.abs(lb.h).reshape(N, -1), np.abs(lb.h_coll).reshape(N, -1)], axis=1)
     if mag.size == 0 or N < 64:
@@ -50,14 +96,14 @@ def core_stability(model: Any, lb: Any) -> dict[str, Any]:
     far = mag[3 * N // 4:13 * N // 16].max(axis=0)
     ratio = float(q4.max())
     growth = float(np.max(near / np.maximum(far, 1e-300)))
-    out["acausal_ratio"] = ratio
-    out["growth"] = growth
+    out.acausal_ratio = ratio
+    out.growth = growth
     if ratio <= 0.01:
         return out
     pk = _pk_roots(model)
     unstable_root = None
     if pk is not None:
-        out["pk_checked"] = True
+        out.pk_checked = True
         unstable_root = max(pk, key=lambda root: root[2], default=None)  # the fastest-growing root
     if unstable_root is not None:
         f_hz, gdamp, sigma = unstable_root
@@ -67,12 +113,12 @@ def core_stability(model: Any, lb: Any) -> dict[str, Any]:
         what = f"its impulse response has a growing anticausal part ({ratio:.2g} of its peak)"
     else:
         return out
-    out["unstable"] = True
+    out.unstable = True
     clamped = _clamped_pk_roots(model) if pk is not None else None
     if clamped:
         f_hz, gdamp, sigma = max(clamped, key=lambda root: root[2])
-        out["structure_flutters"] = True
-        out["message"] = (
+        out.structure_flutters = True
+        out.message = (
             f"the linear core is unstable at V = {model.velocity:g}: {what}. The structure itself flutters "
             f"at this airspeed: with the loop's actuator DOFs held fixed (an infinitely stiff fictitious "
             f"spring) p-k still finds a root at {f_hz:.4g} Hz with g = {gdamp:+.4g} (growth rate "
@@ -80,7 +126,7 @@ def core_stability(model: Any, lb: Any) -> dict[str, Any]:
             "the linear flutter speed of the rest of the structure (check it with dynresp flutter). Lower "
             "the airspeed (for a study, its boundary's high end) or change the structure")
         return out
-    out["message"] = (
+    out.message = (
         f"the linear core is unstable at V = {model.velocity:g}: {what}. The IOM needs a stable linear "
         "block: add (or stiffen) a fictitious spring with CELAS2 on the nonlinear DOF, cancel it with a "
         "GAIN +K on that DOF's sensor in the loop, and SWITCH the loop off at the end of the simulation "
@@ -154,7 +200,7 @@ def _pk_roots(model: Any) -> list[tuple[float, float, float]] | None:
 
 
 def run_diagnostics(model: Any, lb: Any, sigs: np.ndarray, prog: Any, y_reb: np.ndarray, xi: np.ndarray,
-                    stats: dict[str, int], core: dict[str, Any], stop: int = -1) -> dict[str, Any]:
+                    stats: dict[str, int], core: CoreVerdict, stop: int = -1) -> RunDiagnostics:
     """closure_residual, tail_ratio (both dimensionless, relative to the peak) and the run's warnings.
 
     ``sigs`` (N, S) the marched signals (columns in ``prog.names`` order), ``y_reb`` (N, ns) the sensor
@@ -190,18 +236,13 @@ def run_diagnostics(model: Any, lb: Any, sigs: np.ndarray, prog: Any, y_reb: np.
                         "disagree (window too short, or an acausal linear block)")
     if stats.get("unconverged_steps", 0):
         warnings.append(f"{stats['unconverged_steps']} steps did not converge in the loop iterations")
-    if core.get("acausal_ratio", 0.0) > 0.05 and not core.get("unstable"):
+    if core.acausal_ratio > 0.05 and not core.unstable:
         warnings.append(f"the loop's impulse response has not decayed within the window "
-                        f"({core['acausal_ratio']:.2g} of its peak in the last quarter): lengthen the window")
-    return {
-        "closure_residual": closure,
-        "tail_ratio": tail,
-        "acausal_ratio": float(core.get("acausal_ratio", 0.0)),
-        "max_loop_iterations": int(stats.get("max_iterations", 0)),
-        "unconverged_steps": int(stats.get("unconverged_steps", 0)),
-        "k_needed": float(lb.k_needed),
-        "warnings": warnings,
-    }
+                        f"({core.acausal_ratio:.2g} of its peak in the last quarter): lengthen the window")
+    return RunDiagnostics(closure_residual=closure, tail_ratio=tail, acausal_ratio=float(core.acausal_ratio),
+                          max_loop_iterations=int(stats.get("max_iterations", 0)),
+                          unconverged_steps=int(stats.get("unconverged_steps", 0)),
+                          k_needed=float(lb.k_needed), warnings=warnings)
 
 
 # --- the verdict: growth rate of the envelope -------------------------------------------------

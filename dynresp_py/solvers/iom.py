@@ -53,7 +53,7 @@ class LinearBlock:
     orders: np.ndarray  # (ns,)
     k_needed: float
     aero_warnings: list[str]
-    core: dict | None = None  # the core-stability verdict (depends only on what the block depends on)
+    core: diagnostics.CoreVerdict | None = None  # core-stability verdict (depends on the block only)
 
     def sensor_displacements(self, x: np.ndarray) -> np.ndarray:
         """The sensors' displacement spectra (nf, ns) of modal spectra x (nf, n)."""
@@ -405,8 +405,8 @@ def run_model(model: Model, cache: LinearBlockCache | None = None, check_core: b
     if lb.core is None:
         lb.core = diagnostics.core_stability(model, lb)
     core = lb.core
-    if check_core and core["unstable"]:
-        raise NumericalCheckError(core["message"], check="unstable_core")
+    if check_core and core.unstable:
+        raise NumericalCheckError(core.message, check="unstable_core")
     # response to the external forces
     xl = np.zeros((lb.omega.size, model.n), dtype=complex)
     for f in model.forces:
@@ -450,7 +450,7 @@ def run_model(model: Model, cache: LinearBlockCache | None = None, check_core: b
     in_zone = time < zone_end
     loops = {name: (signals[x][in_zone], signals[y][in_zone]) for name, x, y in model.loops}
     diag = diagnostics.run_diagnostics(model, lb, sigs, prog, y_reb, xi, stats, core, stop=stop)
-    warnings += diag.pop("warnings")
+    warnings += diag.warnings
     judged_end = min(zone_end, float(time[stop])) if stop >= 0 else zone_end
     status, per_sensor, reasoning = diagnostics.verdicts(model, signals, time, judged_end)
     stop_time = math.nan
@@ -461,15 +461,15 @@ def run_model(model: Model, cache: LinearBlockCache | None = None, check_core: b
                      f"forced part (TIMEF DIVLIM); " + reasoning)
         warnings.append(f"the march stopped at t = {stop_time:.6g} s (the response diverged); the samples "
                         "from there on are 0 (diagnostics stop_index)")
-    diag["status_reasoning"] = reasoning
-    diag["stop_index"] = stop
-    diag["stop_time"] = stop_time
-    diag["wall_time"] = _time.perf_counter() - t_start
+    diag.status_reasoning = reasoning
+    diag.stop_index = stop
+    diag.stop_time = stop_time
+    diag.wall_time = _time.perf_counter() - t_start
     static = {}
     if prog.static_values is not None:
         static = {n: float(v) for n, v in zip(prog.names, prog.static_values, strict=True)}
     return Result(time=time, signals=signals, xi=xi, outputs=outputs, loops=loops, status=status,
-                  diagnostics=diag, velocity=model.velocity, density=model.density, dt=w.dt,
+                  diagnostics=diag.as_dict(), velocity=model.velocity, density=model.density, dt=w.dt,
                   deck=model.deck.path, warnings=warnings, sensors=[s.name for s in g.sensors],
                   zone_end=float(zone_end), static=static, overrides=dict(model.deck.overrides),
                   loop_signals={name: (x, y) for name, x, y in model.loops}, envelope=per_sensor,
