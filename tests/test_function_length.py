@@ -8,9 +8,8 @@ from pathlib import Path
 
 PKG = Path(__file__).resolve().parent.parent / "dynresp_py"
 MAX_LINES = 80
-# Files whose long functions are being restructured separately (the compiled march kernel):
-# listed by the test below, not failed.
-PENDING = {"solvers/march.py"}
+# Files whose long functions are being restructured separately: listed by the test below, not failed.
+PENDING: set[str] = set()
 
 
 def long_functions() -> list[tuple[str, str, int, int]]:
@@ -32,4 +31,4 @@ def test_no_function_over_80_lines() -> None:
         "\n".join(bad)
     # the pending ones are known (the list shrinks; a new long function there fails too)
     pending = {(rel, name) for rel, name, _, _ in found if rel in PENDING}
-    assert pending <= {("solvers/march.py", "_leaf_body")}, pending
+    assert not pending, pending

@@ -54,7 +54,13 @@ def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, 
 
     ``yl``, ``hist`` and ``h`` are for the sensors' displacements; a VELO or ACCE sensor is the
     BDF2 derivative of its marched displacement history ``xh`` (filled here), so that its kernel
-    has no jump at t = 0 and the march stays second order in DT."""
+    has no jump at t = 0 and the march stays second order in DT.
+
+    It is one piece because it is the numba kernel of the march: the inner loop (convolution
+    history, fixed-point iterations, graph evaluation and commit of each step) is compiled as a
+    single nopython function, and the Python fallback re-binds this same code object with other
+    graph kernels (``_python_leaf``); split into calls, every step would cross function
+    boundaries the compiler cannot always inline and the two paths could drift apart."""
     ns = yl.shape[1]
     na = h.shape[2]
     K = ip[H_K]
