@@ -10,6 +10,8 @@ Python API (``docs/results.md``)::
     fl = dr.flutter("fin.dat")    # fl.velocity, fl.damping, fl.frequency, fl.crossings
 
 Errors are :class:`DeckError` (file, line, card, field) and :class:`NumericalCheckError`.
+
+Layer 7 (tests/test_layers.py): imported by study and the layers above.
 """
 
 from __future__ import annotations

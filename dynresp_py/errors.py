@@ -3,6 +3,8 @@
 Every error a user can cause is a :class:`DynrespError`. The command line turns a
 :class:`DeckError` or a :class:`UsageError` into exit status 2 and a :class:`NumericalCheckError` into exit
 status 3, each printed as one message with no traceback.
+
+Layer 0 (tests/test_layers.py): every module may import it.
 """
 
 from __future__ import annotations

@@ -4,6 +4,8 @@ The file is written under a temporary name in the destination folder and renamed
 destination only when complete, so a failed or interrupted write never leaves a partial file
 at the output path (and readers of a shared cache never see one). The finished file gets the
 permissions of a normally created file (0666 less the umask), not mkstemp's 0600.
+
+Layer 1 (tests/test_layers.py): imported by deck and the layers above.
 """
 
 from __future__ import annotations

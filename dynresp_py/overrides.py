@@ -1,6 +1,8 @@
 """Field overrides given as text (``--set ADDR=VALUE``): parsed here, applied by the deck loader.
 
 Base layer (imports only ``errors``): the command line and the study both use it.
+
+Layer 1 (tests/test_layers.py): imported by deck and the layers above.
 """
 
 from __future__ import annotations

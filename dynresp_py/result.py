@@ -1,4 +1,7 @@
-"""The result of a nonlinear run: time histories, modal response, loops, status, diagnostics."""
+"""The result of a nonlinear run: time histories, modal response, loops, status, diagnostics.
+
+Layer 4 (tests/test_layers.py): imported by solvers and the layers above.
+"""
 
 from __future__ import annotations
 

@@ -17,6 +17,8 @@ Conventions every implementation keeps:
 * ``n`` is the number of modal coordinates.
 * ``warnings`` is a list of messages, or a method returning one (both are accepted:
   read them through :func:`aero_warnings`).
+
+Layer 3 (tests/test_layers.py): imported within ``aero`` and by model, result and the layers above.
 """
 
 from __future__ import annotations

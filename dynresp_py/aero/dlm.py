@@ -33,6 +33,8 @@ every call into panelaero runs under a local ``np.errstate(all='ignore')`` and a
 filter (its singular kernel terms are expected and resolved inside panelaero).
 Compatible versions: :data:`PANELAERO_SPEC` (tested with 2025.8; the API used,
 ``DLM.calc_Qjj(aerogrid, Ma, k)``, has been unchanged since the first release).
+
+Layer 3 (tests/test_layers.py): imported within ``aero`` and by model, result and the layers above.
 """
 
 from __future__ import annotations

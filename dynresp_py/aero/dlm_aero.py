@@ -8,6 +8,8 @@ next to the deck in ``.dynresp_cache/qhh-<hash>.h5`` (QHHFILE format: datasets `
 ``qhh``), keyed by a SHA-256 of everything it depends on (boxes, splined mode shapes,
 Mach, REFC, k list, symmetry, panelaero version, algorithm tag), so a second run, or a
 sweep over V or RHO, reads it back.
+
+Layer 3 (tests/test_layers.py): imported within ``aero`` and by model, result and the layers above.
 """
 
 from __future__ import annotations

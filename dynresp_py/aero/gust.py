@@ -22,6 +22,8 @@ aerodynamic force
   ``Q_hg = H_load^T diag(A) Qjj(k_pa) w`` at the tabulated k, interpolated linearly in k.
 * A QHHFILE: a dataset ``qhg`` (nk, n) complex next to ``qhh``, on the same k, interpolated
   linearly in k, the last value held above the table.
+
+Layer 3 (tests/test_layers.py): imported within ``aero`` and by model, result and the layers above.
 """
 
 from __future__ import annotations

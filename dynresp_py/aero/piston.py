@@ -35,6 +35,8 @@ Strips: the STRIPTH conventions of :mod:`dynresp_py.aero.theodorsen` (plunge ``h
 nose-up about the elastic axis ``a`` semi-chords aft of mid-chord, flap trailing edge down
 about ``HINGE``); the chord integrals are exact (Gauss points on every piece between the
 leading edge, the hinge, the thickness stations and the trailing edge).
+
+Layer 3 (tests/test_layers.py): imported within ``aero`` and by model, result and the layers above.
 """
 
 from __future__ import annotations

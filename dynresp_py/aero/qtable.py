@@ -12,6 +12,8 @@ stays below its discretization error. Linear interpolation errs by ~ h^2/8 |Q''|
 step h in k; a cubic spline by ~ h^4 |Q''''| / 384, so a table that is smooth on its own grid
 (e.g. a k step of 0.01-0.05 for a doublet-lattice or Theodorsen Q) is interpolated far below the
 IOM's error (see docs/aero-tables.md).
+
+Layer 3 (tests/test_layers.py): imported within ``aero`` and by model, result and the layers above.
 """
 
 from __future__ import annotations

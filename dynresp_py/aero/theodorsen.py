@@ -16,6 +16,8 @@ Conventions (Theodorsen, NACA Report 496), per strip:
 
 Theodorsen's function is ``C(k) = H1(k) / (H1(k) + i H0(k))`` with ``Hn`` the Hankel
 functions of the second kind, ``C(0) = 1``.
+
+Layer 3 (tests/test_layers.py): imported within ``aero`` and by model, result and the layers above.
 """
 
 from __future__ import annotations

@@ -7,6 +7,8 @@ check failed; 130 interrupted (what was done is saved); 1 anything unexpected.
 
 Adding a command: write it in a module of this package (a ``click.command`` decorated with
 :func:`.common.guarded`) and add it to :data:`COMMANDS` below.
+
+Layer 9 (tests/test_layers.py): imported within ``cli`` and by ``__main__`` only.
 """
 
 from __future__ import annotations

@@ -1,4 +1,7 @@
-"""``dynresp aero DECK -o qhh.h5``: the doublet-lattice Q(ik) table of a CAERO1 deck (QHHFILE format)."""
+"""``dynresp aero DECK -o qhh.h5``: the doublet-lattice Q(ik) table of a CAERO1 deck (QHHFILE format).
+
+Layer 9 (tests/test_layers.py): imported within ``cli`` and by ``__main__`` only.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,7 @@
-"""``dynresp cards``: the card reference, generated from the card declarations."""
+"""``dynresp cards``: the card reference, generated from the card declarations.
+
+Layer 9 (tests/test_layers.py): imported within ``cli`` and by ``__main__`` only.
+"""
 
 from __future__ import annotations
 

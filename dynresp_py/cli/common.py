@@ -3,6 +3,8 @@ the output-path check. Commands use these and nothing of their own for errors or
 
 Exit status: 0 success; 2 bad deck or arguments (one message, no traceback); 3 a
 numerical check failed; 130 interrupted (what was done is saved); 1 anything unexpected.
+
+Layer 9 (tests/test_layers.py): imported within ``cli`` and by ``__main__`` only.
 """
 
 from __future__ import annotations

@@ -1,4 +1,7 @@
-"""``dynresp flutter``: linear flutter of a deck (p-k, g or K), its table, HDF5 file and figures."""
+"""``dynresp flutter``: linear flutter of a deck (p-k, g or K), its table, HDF5 file and figures.
+
+Layer 9 (tests/test_layers.py): imported within ``cli`` and by ``__main__`` only.
+"""
 
 from __future__ import annotations
 

@@ -1,6 +1,8 @@
 """The ``dynresp hb`` command: the describing-function stability map V(A) of a deck.
 
 Exposes ``hb_cmd`` (listed in ``COMMANDS`` of this package).
+
+Layer 9 (tests/test_layers.py): imported within ``cli`` and by ``__main__`` only.
 """
 
 from __future__ import annotations

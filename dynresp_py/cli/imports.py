@@ -1,4 +1,7 @@
-"""The ``dynresp import`` command group: ``nastran``, ``zaero``, ``op4`` (registered by the CLI package)."""
+"""The ``dynresp import`` command group: ``nastran``, ``zaero``, ``op4`` (registered by the CLI package).
+
+Layer 9 (tests/test_layers.py): imported within ``cli`` and by ``__main__`` only.
+"""
 
 from __future__ import annotations
 

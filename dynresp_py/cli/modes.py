@@ -3,6 +3,8 @@
 Exit status as every command: 2 for a bad deck, baseline
 file or argument, 3 when a numerical check fails (e.g. a generalized mass that is not positive
 definite after the CMASS2 removal), 1 for anything unexpected.
+
+Layer 9 (tests/test_layers.py): imported within ``cli`` and by ``__main__`` only.
 """
 
 from __future__ import annotations

@@ -1,4 +1,7 @@
-"""``dynresp run`` (the IOM time response of a deck) and ``dynresp plot`` (figures of a result)."""
+"""``dynresp run`` (the IOM time response of a deck) and ``dynresp plot`` (figures of a result).
+
+Layer 9 (tests/test_layers.py): imported within ``cli`` and by ``__main__`` only.
+"""
 
 from __future__ import annotations
 

@@ -4,6 +4,8 @@ Both run without a terminal: messages and the progress bar go to stderr (``--qui
 leaves only warnings and errors), tables to stdout. Exit status: 0 success, 1 a
 failed check or anything unexpected, 2 a bad study, deck or argument, 3 a failed
 numerical check, 130 when interrupted (the runs made so far are saved).
+
+Layer 9 (tests/test_layers.py): imported within ``cli`` and by ``__main__`` only.
 """
 
 from __future__ import annotations

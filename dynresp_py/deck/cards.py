@@ -3,6 +3,8 @@
 Declarations live by domain in ``cards_*.py`` modules of this package (core,
 flutter, doublet lattice, ...); each is imported here, so a new domain needs only
 its own module.
+
+Layer 2 (tests/test_layers.py): imported within ``deck`` and by aero, nonlinear, importers and the layers above.
 """
 
 from __future__ import annotations

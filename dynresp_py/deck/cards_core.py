@@ -3,6 +3,8 @@ the nonlinear block and outputs (``docs/deck-language.md``).
 
 Each card is declared once; the parser, validation, ``--set`` addressing and
 ``docs/cards.md`` read these declarations.
+
+Layer 2 (tests/test_layers.py): imported within ``deck`` and by aero, nonlinear, importers and the layers above.
 """
 
 from __future__ import annotations

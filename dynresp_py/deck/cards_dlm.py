@@ -4,6 +4,8 @@ The layouts are Nastran's (field positions included), so a Nastran aero model pa
 The cards feed :mod:`dynresp_py.aero.dlm`, which computes the generalized aerodynamic
 forces ``Q(ik)`` of the deck's modes with DLR's panelaero (doublet-lattice method) and
 a thin-plate surface spline from the structural grids to the aerodynamic boxes.
+
+Layer 2 (tests/test_layers.py): imported within ``deck`` and by aero, nonlinear, importers and the layers above.
 """
 
 from __future__ import annotations

@@ -1,4 +1,7 @@
-"""Declarations of the linear-flutter cards: FLUTTER, FLFACT and STRIPTH (``docs/deck-language.md``)."""
+"""Declarations of the linear-flutter cards: FLUTTER, FLFACT and STRIPTH (``docs/deck-language.md``).
+
+Layer 2 (tests/test_layers.py): imported within ``deck`` and by aero, nonlinear, importers and the layers above.
+"""
 
 from __future__ import annotations
 

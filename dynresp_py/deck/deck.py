@@ -4,6 +4,8 @@
 declaration (``cards_*.py``), checks keys and uniqueness, and applies ``--set``
 style overrides (``CARD.FIELD`` or ``CARD.ID.FIELD``). Every problem is a
 :class:`~dynresp_py.errors.DeckError` that names the file, line, card and field.
+
+Layer 2 (tests/test_layers.py): imported within ``deck`` and by aero, nonlinear, importers and the layers above.
 """
 
 from __future__ import annotations

@@ -74,6 +74,8 @@ RawCard.fields
 
 Errors raise :class:`~dynresp_py.errors.DeckError` with ``file`` and ``line`` set
 (``line`` is None only when the top file itself cannot be read).
+
+Layer 2 (tests/test_layers.py): imported within ``deck`` and by aero, nonlinear, importers and the layers above.
 """
 
 from __future__ import annotations

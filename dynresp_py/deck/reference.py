@@ -1,4 +1,7 @@
-"""The card reference, generated from the card declarations (``dynresp cards``, docs/cards.md)."""
+"""The card reference, generated from the card declarations (``dynresp cards``, docs/cards.md).
+
+Layer 2 (tests/test_layers.py): imported within ``deck`` and by aero, nonlinear, importers and the layers above.
+"""
 
 from __future__ import annotations
 

@@ -9,6 +9,8 @@ the first line and 10-17, 18-25, ... on continuation lines. A field declared wit
 ``pos`` sits at that card field; otherwise it follows the previous field. A
 :class:`Repeat` describes a repeated tail group (``K1 F1 K2 F2 ...``); its fields
 are addressed with a 1-based index suffix (``SLIDER.HYS.K2``).
+
+Layer 2 (tests/test_layers.py): imported within ``deck`` and by aero, nonlinear, importers and the layers above.
 """
 
 from __future__ import annotations

@@ -13,6 +13,8 @@ exponent::
 
 A bare-sign exponent needs the decimal point (``1-3`` is not a real). Blanks around
 the text are ignored; ``nan``, ``inf``, ``1_000`` and the like are rejected.
+
+Layer 2 (tests/test_layers.py): imported within ``deck`` and by aero, nonlinear, importers and the layers above.
 """
 
 from __future__ import annotations

@@ -1,4 +1,7 @@
-"""The import entry points: Nastran job, ZAERO job, OUTPUT4 file -> deck + report text."""
+"""The import entry points: Nastran job, ZAERO job, OUTPUT4 file -> deck + report text.
+
+Layer 3 (tests/test_layers.py): imported within ``importers`` and by model, result and the layers above.
+"""
 
 from __future__ import annotations
 

@@ -6,6 +6,8 @@ Rectangular (R): local point (x, y, z). Cylindrical (C): (r, theta deg, z). Sphe
 system CD are along the local axes at that grid's position: (x, y, z), (r, theta, z) or
 (r, theta, phi); :meth:`CoordSys.axes_at` gives them as basic columns, so
 ``u_basic = axes_at(p) @ u_cd`` for translations and rotations alike.
+
+Layer 3 (tests/test_layers.py): imported within ``importers`` and by model, result and the layers above.
 """
 
 from __future__ import annotations

@@ -9,6 +9,8 @@ A selected matrix is added to the generalized matrices the Nastran way of K2PP /
 projected on the modes, ``A_hh = phi^T A phi`` (``phi`` rows at the DMIG's (G, C), in CD
 components as Nastran's g-set). Without modes, a square DMIG is the generalized matrix itself,
 its DOFs in ascending (G, C) order (e.g. scalar points 1..n, component 0).
+
+Layer 3 (tests/test_layers.py): imported within ``importers`` and by model, result and the layers above.
 """
 
 from __future__ import annotations

@@ -10,6 +10,8 @@ No library reads these, so this is a parser of its own. It reads
   constrained, so zero).
 
 Eigenvector components are in each grid's displacement system (CD), as printed.
+
+Layer 3 (tests/test_layers.py): imported within ``importers`` and by model, result and the layers above.
 """
 
 from __future__ import annotations

@@ -4,6 +4,8 @@ Each table is one root ("POINT") over the flutter list. Columns, by the table's 
 KFREQ, 1./KFREQ, [DENSITY, MACH NO. (PKNL)], VELOCITY, DAMPING, FREQUENCY (Hz), and the complex
 eigenvalue (real, imaginary). Damping is Nastran's g = 2 Re(p) / Im(p) (for a zero-frequency
 root Nastran prints its own convention; compared values should skip those rows).
+
+Layer 3 (tests/test_layers.py): imported within ``importers`` and by model, result and the layers above.
 """
 
 from __future__ import annotations

@@ -1,4 +1,7 @@
-"""Typed access to the fields of a :class:`~dynresp_py.deck.parser.RawCard` (Nastran positions)."""
+"""Typed access to the fields of a :class:`~dynresp_py.deck.parser.RawCard` (Nastran positions).
+
+Layer 3 (tests/test_layers.py): imported within ``importers`` and by model, result and the layers above.
+"""
 
 from __future__ import annotations
 

@@ -8,6 +8,8 @@ Conventions: lengths, masses and times in the job's own units (nothing is conver
 coordinates in the basic system (x aft, y right span, z up for the usual aero model);
 mode shapes ``phi[(grid, component)] -> (n,)`` with components 1-3 translations and 4-6
 rotations (radians) along the **basic** axes once :meth:`Modes.to_basic` has been applied.
+
+Layer 3 (tests/test_layers.py): imported within ``importers`` and by model, result and the layers above.
 """
 
 from __future__ import annotations

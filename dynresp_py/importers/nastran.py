@@ -4,6 +4,8 @@ The job file is read by the project's own bulk-data parser (:func:`dynresp_py.de
 ``BEGIN BULK``, ``INCLUDE`` in any case and quoting, free / small / large field, ``ENDDATA``).
 Cards the tool has no use for (elements, properties, materials, solution control) are
 skipped and counted by name. A malformed card the import needs is a DeckError at its file:line.
+
+Layer 3 (tests/test_layers.py): imported within ``importers`` and by model, result and the layers above.
 """
 
 from __future__ import annotations

@@ -3,6 +3,8 @@
 pyyeti is BSD-licensed, maintained, and works with numpy 2 (pyNastran's released 1.4 pins
 numpy < 2). The eigenvectors are OUGV1 (or BOPHIG) in each grid's displacement system CD;
 the eigenvalue table LAMA gives the frequencies and the generalized masses and stiffnesses.
+
+Layer 3 (tests/test_layers.py): imported within ``importers`` and by model, result and the layers above.
 """
 
 from __future__ import annotations

@@ -4,6 +4,8 @@ MHH, KHH, BHH (n x n) and the modal aerodynamic matrices: either one QHH-like ma
 frequency (``QHHL1``, ``QHHL2``, ... in name order) or Nastran's QHHL list written as one
 n x (n nk) matrix, the nk blocks of n columns in MKAERO order. Nastran's Q convention is this
 project's: the generalized aerodynamic force is q Q(ik) xi.
+
+Layer 3 (tests/test_layers.py): imported within ``importers`` and by model, result and the layers above.
 """
 
 from __future__ import annotations

@@ -16,6 +16,8 @@ beam's bending and torsion reach the boxes through the thin-plate spline, and th
 sampling makes the spline reproduce the rigid chord line between leading and trailing edge
 (with one point per side the thin-plate spline bends between the lines: on the NASTRAN-95 wing
 the flutter speed moves by -1.2 %; with 3, 4, 6 per side it is converged to 0.1 %).
+
+Layer 3 (tests/test_layers.py): imported within ``importers`` and by model, result and the layers above.
 """
 
 from __future__ import annotations

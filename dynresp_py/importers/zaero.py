@@ -11,6 +11,8 @@ the executive control's ``ASSIGN FEM=job.f06`` (grids from its sorted bulk-data 
 Without an equivalent here, listed in the report: BODY7 bodies, supersonic ZONA7 (Mach >= 1),
 ZONA7U thickness effects (the PAFOIL7 / AEFACT thickness and camber are kept in
 ``ImportedModel.thickness`` for a later piston-theory step), FIXMACH / FIXMATM.
+
+Layer 3 (tests/test_layers.py): imported within ``importers`` and by model, result and the layers above.
 """
 
 from __future__ import annotations

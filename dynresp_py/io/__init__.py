@@ -1,1 +1,4 @@
-"""Writers and readers of result files, and figures."""
+"""Writers and readers of result files, and figures.
+
+Layer 6 (tests/test_layers.py): imported within ``io`` and by the package root and the layers above.
+"""

@@ -6,6 +6,8 @@ number, in order of velocity. Extensions: ``kfreq`` (nv, nr) reduced frequency
 ``omega REFC / (2V)``, ``eigenvalue`` (nv, nr) complex p (1/s), ``converged`` (nv, nr),
 ``divergence`` (nd, 2): velocity, root number; ``vectors`` (nv, n, nr) complex root
 eigenvectors. Root numbers are 1-based (attribute ``root_index_base`` = 1).
+
+Layer 6 (tests/test_layers.py): imported within ``io`` and by the package root and the layers above.
 """
 
 from __future__ import annotations

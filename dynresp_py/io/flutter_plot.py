@@ -1,4 +1,7 @@
-"""V-g and V-f figures of a flutter result (PNG, matplotlib's Agg backend), crossings marked."""
+"""V-g and V-f figures of a flutter result (PNG, matplotlib's Agg backend), crossings marked.
+
+Layer 6 (tests/test_layers.py): imported within ``io`` and by the package root and the layers above.
+"""
 
 from __future__ import annotations
 

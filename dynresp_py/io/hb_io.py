@@ -7,6 +7,8 @@ complex N(A); ``lco`` (na,) +1 stable, -1 unstable, 0 undefined. Root attributes
 ``element`` and ``signal``. Extensions: ``/hb/velocities`` (the airspeeds searched),
 ``/hb/gains`` (ne, na) the describing function of each element on the signal, attribute
 ``bias`` (the static value of the signal about which the element is evaluated).
+
+Layer 6 (tests/test_layers.py): imported within ``io`` and by the package root and the layers above.
 """
 
 from __future__ import annotations

@@ -2,6 +2,8 @@
 
 Every writer goes through :func:`dynresp_py.fileio.atomic_h5` (a temporary file renamed
 into place when complete), so a failed run never leaves a partial file at the output path.
+
+Layer 6 (tests/test_layers.py): imported within ``io`` and by the package root and the layers above.
 """
 
 from __future__ import annotations

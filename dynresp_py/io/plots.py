@@ -1,5 +1,8 @@
 """Figures of a run result (``dynresp plot``): sensor time histories and LOOP hysteresis curves,
-the kind of figure of the paper's figures 11-16. PNG files, matplotlib's Agg backend."""
+the kind of figure of the paper's figures 11-16. PNG files, matplotlib's Agg backend.
+
+Layer 6 (tests/test_layers.py): imported within ``io`` and by the package root and the layers above.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,7 @@
-"""The model: modal structure with its additions, the aerodynamic model, the signal graph."""
+"""The model: modal structure with its additions, the aerodynamic model, the signal graph.
+
+Layer 4 (tests/test_layers.py): imported within ``model`` and by solvers and the layers above.
+"""
 
 from .model import Model, build
 

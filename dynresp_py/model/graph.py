@@ -5,6 +5,8 @@ NLTABLE, SLIDER, FREEPLAY, USERFUN, NLCUBIC) defines one named signal from other
 its inputs and parameters come from its kind's declaration. The graph is checked here (unknown
 names, a name defined twice, algebraic loops) and put in evaluation order; ACTUATOR
 cards close the loop through the linear block, PRELOAD cards set a static state.
+
+Layer 4 (tests/test_layers.py): imported within ``model`` and by solvers and the layers above.
 """
 
 from __future__ import annotations

@@ -3,6 +3,8 @@
 The generalized force of the gust is ``F(omega) = q Q_hg(ik) w_g(omega) / V`` (see
 :mod:`dynresp_py.aero.gust`); the IOM adds ``A(i omega)^-1 F(omega)`` to the response to the
 DFORCE cards (``dynresp_py.solvers.gust``).
+
+Layer 4 (tests/test_layers.py): imported within ``model`` and by solvers and the layers above.
 """
 
 from __future__ import annotations

@@ -3,6 +3,8 @@
 ``build(deck)`` assembles the modal structure (with its additions), the aerodynamic
 model, the flight condition, the time window, the external forces (DFORCE), the signal
 graph of the nonlinear block and the requested outputs.
+
+Layer 4 (tests/test_layers.py): imported within ``model`` and by solvers and the layers above.
 """
 
 from __future__ import annotations

@@ -26,6 +26,8 @@ Baseline file format (``dynresp modes --baseline FILE``)::
 
 one mode per line: mode number, frequency in Hz, an optional name (the rest of the line). The
 modes are matched in order of frequency (the i-th lowest of each list).
+
+Layer 4 (tests/test_layers.py): imported within ``model`` and by solvers and the layers above.
 """
 
 from __future__ import annotations

@@ -21,6 +21,8 @@ It is periodic on its own interval (as the FFT-based linear block of the IOM tre
 Reproducibility: the numbers come from ``numpy.random.Generator(PCG64(seed))``, drawn in one
 call ``standard_normal((M//2 + 1, 2))``; PCG64 and numpy's normal sampler are specified
 bit-for-bit, so the same seed and window give the same signal on any machine.
+
+Layer 4 (tests/test_layers.py): imported within ``model`` and by solvers and the layers above.
 """
 
 from __future__ import annotations

@@ -4,6 +4,8 @@ CMASS2 / CONM2 / CELAS2 additions of the paper's section 2.3.1.
 Additions are exact in modal coordinates: a scalar element between DOFs with mode-shape
 rows r1, r2 adds ``value * r^T r``, r = r1 - r2, to GM (masses) or GK (springs), which is
 the paper's ``GK_fixed = GK_modified + phi^T dK phi``.
+
+Layer 4 (tests/test_layers.py): imported within ``model`` and by solvers and the layers above.
 """
 
 from __future__ import annotations

@@ -15,6 +15,8 @@ is not part of ``N``. The formulas are in ``docs/describing.md``.
 Every function here is a pure function of the element's parameters (as in
 :class:`~dynresp_py.model.graph.Node` ``params``), the amplitude (scalar or array) and the
 bias; the USERFUN form drives the user object through its evaluate/commit protocol.
+
+Layer 3 (tests/test_layers.py): imported within ``nonlinear`` and by model, result and the layers above.
 """
 
 from __future__ import annotations

@@ -16,6 +16,8 @@ its kernel function is here. Semantics (deck.md): SLIDER elements are Maxwell sl
 NLTABLE ``T(x)`` read a TABLED1 with linear interpolation held flat beyond its ends;
 FREEPLAY ``K (x -/+ GAP/2)`` outside the gap; NLCUBIC ``K1 x + K3 x^3``. With a PRELOAD every nonlinear element
 is evaluated at ``static_in + increment`` and returns ``output - static_out``.
+
+Layer 3 (tests/test_layers.py): imported within ``nonlinear`` and by model, result and the layers above.
 """
 
 from __future__ import annotations

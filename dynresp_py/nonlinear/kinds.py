@@ -10,6 +10,8 @@ lives in ``nonlinear/elements.py`` (dispatched on :attr:`ElementKind.opcode`).
 
 Adding an element: declare its card, add one :class:`ElementKind` here, and write its kernel
 function in ``nonlinear/elements.py`` (CONTRIBUTING.md, "Adding a nonlinear element").
+
+Layer 3 (tests/test_layers.py): imported within ``nonlinear`` and by model, result and the layers above.
 """
 
 from __future__ import annotations

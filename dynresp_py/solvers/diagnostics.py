@@ -12,6 +12,8 @@
   the growth rate of the envelope of each sensor signal over the simulation zone (after the
   forces end, before the first SWITCH), with its uncertainty; per sensor also the final envelope
   amplitude and the dominant frequency.
+
+Layer 5 (tests/test_layers.py): imported within ``solvers`` and by io and the layers above.
 """
 
 from __future__ import annotations

@@ -4,6 +4,8 @@
 aerodynamic parts are in ``Q_hg``), ``A(i omega) = -omega^2 GM + i omega GC + GK - q Q(ik)``
 as in the linear block. It is added to the response to the DFORCE cards (``run_model``) before
 the time march, like the DFORCE spectrum.
+
+Layer 5 (tests/test_layers.py): imported within ``solvers`` and by io and the layers above.
 """
 
 from __future__ import annotations

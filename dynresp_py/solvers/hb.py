@@ -29,6 +29,8 @@ decaying and a diverging response), and where the slope is zero to the solver's 
 A PRELOAD is taken as the static state (``apply_preloads``): the element's describing
 function is the dual-input one about its static input ``B``; the shift of the static state
 by the oscillation (the mean output of the cycle) is neglected.
+
+Layer 5 (tests/test_layers.py): imported within ``solvers`` and by io and the layers above.
 """
 
 from __future__ import annotations

@@ -13,6 +13,8 @@
 
 ``LinearBlock`` holds steps 1-3; runs that share the structure, aerodynamics, flight
 condition, window, sensors, actuators and force DOFs reuse it (``LinearBlockCache``).
+
+Layer 5 (tests/test_layers.py): imported within ``solvers`` and by io and the layers above.
 """
 
 from __future__ import annotations

@@ -14,6 +14,8 @@ convergence in DT instead of first).
 The history sum is done by divide and conquer on a power-of-two grid: the
 contribution of u[l:mid] to s[mid:r] is one FFT convolution, the leaves (``leaf``
 steps) are marched directly in a compiled kernel. The cost grows as N log^2 N.
+
+Layer 5 (tests/test_layers.py): imported within ``solvers`` and by io and the layers above.
 """
 
 from __future__ import annotations

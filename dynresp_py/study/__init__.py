@@ -7,6 +7,8 @@ Python API::
     out.results[0].boundary, out.stats.computed, out.output
 
 See ``docs/studies.md`` for the study file and the result layout.
+
+Layer 8 (tests/test_layers.py): imported within ``study`` and by cli and the layers above.
 """
 
 from __future__ import annotations

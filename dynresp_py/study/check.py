@@ -16,6 +16,8 @@ A signal passes when ``max |new - ref| <= atol + rtol * max |ref|`` (tolerances 
 scale of the reference signal, not point by point, so zero crossings do not fail).
 ``/time`` is always compared (``rtol`` 1e-12). A deck without a reference is skipped;
 ``--update`` runs every selected deck and writes its reference.
+
+Layer 8 (tests/test_layers.py): imported within ``study`` and by cli and the layers above.
 """
 
 from __future__ import annotations

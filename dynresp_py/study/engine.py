@@ -14,6 +14,8 @@ value (:func:`run_key`). Runs that share their linear block (same deck, structur
 aero, airspeed and window: only excitation or nonlinear-block fields differ) are sent
 to the workers in batches, and each worker keeps the linear blocks it computed (see
 :mod:`dynresp_py.study.worker`).
+
+Layer 8 (tests/test_layers.py): imported within ``study`` and by cli and the layers above.
 """
 
 from __future__ import annotations

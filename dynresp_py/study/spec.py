@@ -6,6 +6,8 @@ every path resolved relative to the study file. A mistake is a
 :class:`~dynresp_py.errors.DeckError` naming the file, the line and the key
 (``study.yaml:12: boundary.tol: must be > 0, got -1``), which the command line turns
 into exit status 2.
+
+Layer 8 (tests/test_layers.py): imported within ``study`` and by cli and the layers above.
 """
 
 from __future__ import annotations

@@ -22,6 +22,8 @@ Layout (P points, R runs, S steps):
 
 Files are written to a temporary name and renamed (the HDF5 file through
 :func:`dynresp_py.fileio.atomic_h5`): the output path never holds a partial file.
+
+Layer 8 (tests/test_layers.py): imported within ``study`` and by cli and the layers above.
 """
 
 from __future__ import annotations

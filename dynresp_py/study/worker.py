@@ -13,6 +13,8 @@ A runner may also have ``linear_key(deck, overrides) -> hashable`` (runs with eq
 keys share a linear block; the engine batches them) and ``validate(deck, overrides)``
 (called once per series before the study starts, to turn a bad address into a
 :class:`~dynresp_py.errors.DeckError` at once rather than in every run).
+
+Layer 8 (tests/test_layers.py): imported within ``study`` and by cli and the layers above.
 """
 
 from __future__ import annotations

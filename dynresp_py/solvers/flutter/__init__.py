@@ -38,6 +38,8 @@ Parts: :mod:`.result` (FlutterResult), :mod:`.eigenproblem` (one method's eigen-
 :mod:`.tracking` (root iteration and MAC/Hungarian assignment), :mod:`.divergence`,
 :mod:`.analysis` (the airspeed sweep) and :mod:`.deck_entry` (the FLUTTER card; the only part
 that imports the deck and model layers).
+
+Layer 5 (tests/test_layers.py): imported within ``solvers`` and by io and the layers above.
 """
 
 from __future__ import annotations

@@ -1,5 +1,8 @@
 """The airspeed sweep of a flutter analysis: roots tracked over the velocities, the crossings of
-g through zero refined, divergence and warnings collected (:func:`flutter_analysis`)."""
+g through zero refined, divergence and warnings collected (:func:`flutter_analysis`).
+
+Layer 5 (tests/test_layers.py): imported within ``solvers`` and by io and the layers above.
+"""
 
 from __future__ import annotations
 

@@ -1,6 +1,9 @@
 """Flutter of a deck: the FLUTTER and FLFACT cards to :func:`~.analysis.flutter_analysis`.
 
-The only part of the flutter package that reads decks and builds models."""
+The only part of the flutter package that reads decks and builds models.
+
+Layer 5 (tests/test_layers.py): imported within ``solvers`` and by io and the layers above.
+"""
 
 from __future__ import annotations
 

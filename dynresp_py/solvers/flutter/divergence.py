@@ -1,4 +1,7 @@
-"""Static divergence: the airspeeds where GK - q Re Q(0) becomes singular."""
+"""Static divergence: the airspeeds where GK - q Re Q(0) becomes singular.
+
+Layer 5 (tests/test_layers.py): imported within ``solvers`` and by io and the layers above.
+"""
 
 from __future__ import annotations
 

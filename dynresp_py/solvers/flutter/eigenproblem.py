@@ -1,6 +1,8 @@
 """The flutter eigenproblem of one method (p-k, g, K) at an airspeed and reduced frequencies.
 
 See the package docstring for the equations and the damping convention.
+
+Layer 5 (tests/test_layers.py): imported within ``solvers`` and by io and the layers above.
 """
 
 from __future__ import annotations

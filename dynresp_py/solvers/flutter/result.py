@@ -1,4 +1,7 @@
-"""The result type of a linear flutter analysis (:class:`FlutterResult`); no solver code."""
+"""The result type of a linear flutter analysis (:class:`FlutterResult`); no solver code.
+
+Layer 5 (tests/test_layers.py): imported within ``solvers`` and by io and the layers above.
+"""
 
 from __future__ import annotations
 

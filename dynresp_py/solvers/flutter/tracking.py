@@ -1,5 +1,8 @@
 """Root tracking across airspeeds: each root's reduced-frequency iteration, and the one-to-one
-assignment of eigen-solutions to roots (MAC plus eigenvalue proximity, Hungarian assignment)."""
+assignment of eigen-solutions to roots (MAC plus eigenvalue proximity, Hungarian assignment).
+
+Layer 5 (tests/test_layers.py): imported within ``solvers`` and by io and the layers above.
+"""
 
 from __future__ import annotations
 
