@@ -17,6 +17,8 @@ direction).
 (:func:`_modes_lines` or :func:`_matrix_lines`, then :func:`_phi_lines`), aero
 (:func:`_aero_lines`: grids, panels, splines, MKAERO1, AEROS), main deck (:func:`_main_lines`
 with :func:`_flutter_cards`), and :func:`_write_all`.
+
+Layer 3 (tests/test_layers.py): imported within ``importers`` and by model, result and the layers above.
 """
 
 from __future__ import annotations

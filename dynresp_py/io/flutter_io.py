@@ -8,6 +8,8 @@ number, in order of velocity. Extensions: ``kfreq`` (nv, nr) reduced frequency
 eigenvectors; PKNL: ``point_density`` (nv,) and ``crossing_density`` (nc,); K / KE over reduced
 frequencies: ``root_velocity`` (nv, nr), each root's airspeed. Root numbers are 1-based (attribute
 ``root_index_base`` = 1).
+
+Layer 6 (tests/test_layers.py): imported within ``io`` and by the package root and the layers above.
 """
 
 from __future__ import annotations
