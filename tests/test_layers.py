@@ -32,7 +32,8 @@ import pytest
 
 PKG = Path(__file__).resolve().parent.parent / "dynresp_py"
 LAYERS = {
-    "errors": 0, "fileio": 1, "overrides": 1, "deck": 2, "aero": 3, "nonlinear": 3, "importers": 3, "model": 4, "result": 4,
+    "errors": 0, "fileio": 1, "overrides": 1, "deck": 2, "aero": 3, "nonlinear": 3, "importers": 3,
+    "model": 4, "result": 4,
     "solvers": 5, "io": 6, "": 7, "study": 8, "cli": 9, "__main__": 10,
 }
 
