@@ -41,8 +41,8 @@ def reference(case: str, dt: float) -> SimResult:
     """The reference for a deck's case, sampled at t_n = n dt over the whole window (rtol 1e-10)."""
     c = MS.CASES[case]
     return simulate(c["V"], element_from_spec(MS.element_of(case)),
-                    OneMinusCos(c["scale"], MS.PULSE_T1, MS.PULSE_T2), MS.TWF - MS.TW0, dt,
-                    toff=MS.TOFF, kf=MS.derived()["KF"], preload=c.get("preload"), rtol=1e-10, p=P)
+                    OneMinusCos(c["scale"], MS.PULSE_T1, MS.PULSE_T2), c.get("twf", MS.TWF) - MS.TW0, dt,
+                    toff=c.get("toff", MS.TOFF), kf=MS.derived()["KF"], preload=c.get("preload"), rtol=1e-10, p=P)
 
 
 @cache
@@ -90,15 +90,16 @@ def test_linear_case_decays() -> None:
 def test_hardening_reaches_the_reference_limit_cycle() -> None:
     """Above the linear flutter speed (75 m/s = 1.1 U_F) the hardening actuator limits the
     flutter to a limit cycle: same amplitude as the reference (measured 6.3e-5 relative; held to
-    2e-4, the acceptance limit is 1 %). The deck's 2.4 s zone is too short for the verdict (the
-    envelope still drifts, sigma +0.06 +- 0.04 1/s: 'undecided', naming a longer zone); a 6.5 s
-    zone decides 'lco'."""
+    2e-4, the acceptance limit is 1 %). A 2.4 s zone is too short for the verdict (the envelope
+    still drifts, sigma +0.06 +- 0.04 1/s: 'undecided', naming a longer zone); the deck's 6.4 s zone
+    decides 'lco'."""
     res, ref = iom("hardening", MS.DT), reference("hardening", MS.DT)
-    assert res.status == "undecided" and 2.4 < res.envelope["TH"]["zone_needed"] < 6.5
-    long = dr.run(str(SECTION_DIR / MS.CASES["hardening"]["deck"]),
-                  overrides={"TIMEF.1.DT": MS.DT, "SWITCH.SW.TOFF": 6.5, "TIMEF.1.TWF": 8.192})
-    assert long.status == "lco", long.status_reason
-    last = (res.time >= MS.TOFF - 1.0) & (res.time < MS.TOFF)   # the last ~6 cycles of the zone
+    toff = MS.CASES["hardening"]["toff"]
+    assert res.status == "lco", res.status_reason
+    short = dr.run(str(SECTION_DIR / MS.CASES["hardening"]["deck"]),
+                   overrides={"TIMEF.1.DT": MS.DT, "SWITCH.SW.TOFF": MS.TOFF, "TIMEF.1.TWF": MS.TWF})
+    assert short.status == "undecided" and 2.4 < short.envelope["TH"]["zone_needed"] < 6.4
+    last = (res.time >= toff - 1.0) & (res.time < toff)   # the last ~6 cycles of the zone
     a_iom = np.abs(np.asarray(res.signals["TH"])[last]).max()
     a_ref = np.abs(ref.alpha[last]).max()
     print(f"hardening LCO amplitude: IOM {np.degrees(a_iom):.4f} deg, reference {np.degrees(a_ref):.4f} deg")

@@ -92,6 +92,11 @@ SOFT_TABLE_DEG = (0.0, 0.5, 1.0, 1.25, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0, 8
 HARDENING_C = 40.0
 HARD_TABLE_STEP_DEG, HARD_TABLE_MAX_DEG = 1.0, 15.0
 
+# The hardening LCO grows from the pulse and saturates: its verdict needs a simulation zone of about
+# 4.5 s (the 2.4 s zone of the other decks leaves it undecided), so its zone ends at 6.5 s (margin) and
+# its window keeps a decay zone of 1.7 s after it.
+HARD_TOFF, HARD_TWF = 6.5, 8.192
+
 # The table's reduced frequencies: dense where Jones' lags act, coarser above.
 K_MAX = 80.0
 
@@ -114,12 +119,14 @@ CASES: dict[str, dict] = {
                     preload=2.0 * DEG,
                     title="hysteresis + PRELOAD of 2 deg (initial angle of attack) at 0.75 U_F"),
     "hardening": dict(deck="section_hardening.dat", V=75.0, scale=50.0, element="hardening",
-                      title="hardening actuator (NLTABLE) at 1.1 U_F: limit-cycle oscillation"),
+                      title="hardening actuator (NLTABLE) at 1.1 U_F: limit-cycle oscillation",
+                      toff=HARD_TOFF, twf=HARD_TWF),
     "main_demo": dict(deck="main_demo.dat", V=62.0, scale=125.0, element="slider",
                       title="the README demo: softening + hysteresis at 0.91 U_F, just below the "
                             "excitation threshold (DFORCE.1.SCALE=140 flutters)"),
 }
-"""The demo cases. Every deck shares DT, TW0, TWF, TOFF, PULSE_T1, PULSE_T2."""
+"""The demo cases. Every deck shares DT, TW0, PULSE_T1, PULSE_T2, and TWF, TOFF unless the case
+sets ``twf``, ``toff``."""
 
 
 # ---------------------------------------------------------------------------------------------
@@ -348,13 +355,13 @@ def _aero_cards(V: float, qhh: str = "qhh_jones.h5") -> list[str]:
     ]
 
 
-def _time_cards(scale: float) -> list[str]:
+def _time_cards(scale: float, twf: float = TWF, toff: float = TOFF) -> list[str]:
     return [
         "$ ---- time window and excitation ----------------------------------------------------------",
-        f"$ DT = {DT:g} s: 155 steps per flutter period; {int(round((TWF - TW0) / DT))} steps; "
-        f"simulation zone t < {TOFF:g} s",
+        f"$ DT = {DT:g} s: 155 steps per flutter period; {int(round((twf - TW0) / DT))} steps; "
+        f"simulation zone t < {toff:g} s",
         "$      SID  TW0  TWF    DT",
-        f"TIMEF, 1, {_f(TW0)}, {_f(TWF)}, {_f(DT)}",
+        f"TIMEF, 1, {_f(TW0)}, {_f(twf)}, {_f(DT)}",
         "$ 1-cosine pitch-moment pulse (N m, nose-up) lasting half a flutter period",
         "$       SID G  C  SCALE   TYPE   T1   T2",
         f"DFORCE, 1, 1, 5, {_f(scale)}, OMCOS, {_f(PULSE_T1)}, {_f(PULSE_T2)}",
@@ -389,7 +396,7 @@ def _element_cards(kind: str) -> list[str]:
     raise KeyError(kind)
 
 
-def _block_cards(kind: str, preload: float | None) -> list[str]:
+def _block_cards(kind: str, preload: float | None, toff: float = TOFF) -> list[str]:
     d = derived()
     L = [
         "$ ---- the nonlinear block: the paper's NL plant (section 2.5, figure 4) ------------------",
@@ -401,7 +408,7 @@ def _block_cards(kind: str, preload: float | None) -> list[str]:
         "$ the restoring element is wired with a minus sign: applied moment = CANCEL - MEL",
         "SUM, MNL, CANCEL, 1.0, MEL, -1.0",
         "$ end of the simulation zone: the whole block switches off and KF alone remains",
-        f"SWITCH, SW, MNL, {_f(TOFF)}",
+        f"SWITCH, SW, MNL, {_f(toff)}",
         "$       AID G  C  SIG",
         "ACTUATOR, 1, 1, 5, SW",
     ]
@@ -440,8 +447,9 @@ def _header(name: str, case: dict) -> list[str]:
 def deck_text(name: str) -> str:
     """The text of one case's deck (self-contained)."""
     c = CASES[name]
-    lines = (_header(name, c) + _structure_cards() + _aero_cards(c["V"]) + _time_cards(c["scale"])
-             + _block_cards(c["element"], c.get("preload")) + _output_cards())
+    twf, toff = c.get("twf", TWF), c.get("toff", TOFF)
+    lines = (_header(name, c) + _structure_cards() + _aero_cards(c["V"]) + _time_cards(c["scale"], twf, toff)
+             + _block_cards(c["element"], c.get("preload"), toff) + _output_cards())
     return "\n".join(lines) + "\n"
 
 

@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -264,112 +265,301 @@ def _fit(tw: np.ndarray, y: np.ndarray) -> tuple[float, float, int]:
     return sig, math.sqrt(float(r @ r) / dof / sxx), dof
 
 
+@dataclass
+class _Zone:
+    """One signal over the verdict's zone: samples, the dominant frequency, the cycle length L
+    (samples) and the one-cycle envelope ``A`` at the window centres ``tw``."""
+
+    t: np.ndarray
+    x: np.ndarray
+    dt: float
+    zone: float
+    pk: float
+    f: float
+    L: int
+    A: np.ndarray
+    tw: np.ndarray
+    amplitude: float
+
+    @property
+    def cycles(self) -> float:
+        return self.f * self.zone
+
+
+@dataclass
+class _Fit:
+    """A growth-rate fit over the span ending with the zone and the status it gives."""
+
+    status: str
+    sigma: float
+    se: float
+    cycles: float
+    t_fit: tuple[float, float]
+    span: float
+    tq: float
+    k: int
+    note: str = ""
+    need: float = math.nan
+
+
+def _zone_of(s: np.ndarray, time: np.ndarray, t_start: float, zone_end: float,
+             peak: float | None) -> _Zone | None:
+    """The signal over [t_start, zone_end) with its frequency and envelope (None: < 8 samples)."""
+    sel = (time >= t_start) & (time < zone_end)
+    t = time[sel]
+    x = np.asarray(s, dtype=float)[sel]
+    if x.size < 8:
+        return None
+    dt = float(t[1] - t[0])
+    zone = float(t[-1] - t[0] + dt)
+    pk = float(np.max(np.abs(x))) if peak is None else float(peak)
+    f = dominant_frequency(x[x.size // 2:], dt)
+    L = int(round(1.0 / (f * dt))) if f > 0 and f * zone >= 4 else max(2, x.size // 32)
+    L = max(2, min(L, x.size // 4))
+    A, tw = _envelope(x, t, L)
+    tail = A[-max(1, A.size // 8):]  # the final amplitude: the last eighth of the zone
+    return _Zone(t, x, dt, zone, pk, f, L, A, tw, float(np.mean(tail)) if tail.size else 0.0)
+
+
+def _fit_starts(z: _Zone) -> list[float]:
+    """Candidate fit starts (fractions of the zone), the latest first: the last quarter, the last
+    half, the whole zone and, after a dying transient, the envelope minimum that ends it."""
+    fracs = [0.75, 0.5, 0.0]
+    m = _transient_end(z)
+    if m is not None:
+        fracs.append((z.tw[m] - 0.5 * z.L * z.dt - z.t[0]) / z.zone)
+    return sorted(set(fracs), reverse=True)
+
+
+def _transient_end(z: _Zone) -> int | None:
+    """The index of the envelope minimum that ends a dying transient (a 1.5x drop before it)."""
+    y = np.log(np.maximum(z.A, 1e-300))
+    nA = y.size
+    if nA < 3:
+        return None
+    sm = np.convolve(y, np.ones(3) / 3, mode="same")
+    m = int(np.argmin(sm[1:-1]) + 1)
+    if 0 < m < nA - MIN_WINDOWS and np.max(y[:m]) - sm[m] > math.log(TRANSIENT_DROP):
+        return m
+    return None
+
+
+def _best_fit(z: _Zone, t_s: float) -> tuple[float, float, float, float, int] | None:
+    """The least uncertain growth-rate fit from ``t_s`` to the end over envelopes of 1..8 cycles:
+    (sigma, standard error, Student-t factor, span s, cycles a window k)."""
+    keep = z.t >= t_s - 1e-12 * z.zone
+    best = None
+    for k in WINDOW_CYCLES:  # the envelope over k cycles: the least uncertain fit decides
+        Ak, twk = _envelope(z.x[keep], z.t[keep], k * z.L)
+        if Ak.size < MIN_WINDOWS:
+            break
+        sig, se, dof = _fit(twk, np.log(np.maximum(Ak, 1e-300)))
+        span = float(z.t[-1] + z.dt - (twk[0] - 0.5 * k * z.L * z.dt))
+        tq = float(_stats.t.ppf(0.5 + CONFIDENCE / 2, dof))
+        if best is None or tq * se < best[1] * best[2]:
+            best = (sig, se, tq, span, k)
+    return best
+
+
+def _status_of(sig: float, se: float, tq: float, span: float, cyc: float) -> str:
+    """The status a fit gives (see :func:`sensor_verdict`)."""
+    G, c = sig * span, tq * se * span
+    if G - c > 0 and G > G_MATERIAL:
+        return "divergent"
+    if G + c < 0 and G < -G_MATERIAL:
+        return "decaying"
+    if abs(G) + c <= G_STEADY and cyc >= MIN_CYCLES_LCO:
+        return "lco"
+    return "undecided"
+
+
+def _span_fits(z: _Zone) -> list[_Fit]:
+    """The fits over the candidate spans, the latest first, up to the first that decides."""
+    fits: list[_Fit] = []
+    for fr in _fit_starts(z):
+        best = _best_fit(z, z.t[0] + fr * z.zone)
+        if best is None:
+            continue
+        sig, se, tq, span, k = best
+        cyc = span * z.f if z.f > 0 else 0.0
+        end = float(z.t[-1] + z.dt)
+        fits.append(_Fit(_status_of(sig, se, tq, span, cyc), sig, se, cyc, (end - span, end), span, tq, k))
+        if fits[-1].status != "undecided":
+            break
+    return fits
+
+
+def _bounded(z: _Zone, t0: float, k: int, sgn: float) -> bool:
+    """Does the k-cycle log-envelope from ``t0`` on stay within the range it had before its last
+    quarter? The mean over the last quarter against the means over every earlier span of a quarter's
+    length (sliding): bounded when one of them, after the start (the envelope rose and came back, or
+    fell and came back for ``sgn`` < 0), reaches it; or when the fit over the whole span from ``t0``
+    is not significant in the same direction (the growth is not consistent)."""
+    keep = z.t >= t0
+    Ak, twk = _envelope(z.x[keep], z.t[keep], k * z.L)
+    q = Ak.size // 4
+    if q < 1 or Ak.size < MIN_WINDOWS:
+        return False
+    y = sgn * np.log(np.maximum(Ak, 1e-300))
+    run = np.convolve(y[:-q], np.ones(q) / q, mode="valid")
+    j = int(np.argmax(run))
+    if j >= 1 and run[j] >= y[-q:].mean():
+        return True
+    sig, se, dof = _fit(twk, y)
+    span = float(twk[-1] - twk[0]) + k * z.L * z.dt
+    tq = float(_stats.t.ppf(0.5 + CONFIDENCE / 2, dof)) if dof > 0 else math.inf
+    return not (sig * span - tq * se * span > 0)
+
+
+def _block_means(z: _Zone, t0: float, k: int, nb: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """The mean log-envelope (over k cycles) in ``nb`` equal blocks from ``t0`` to the end, and the
+    block centres (s); None when a block would hold fewer than 2 envelope windows."""
+    keep = z.t >= t0
+    Ak, twk = _envelope(z.x[keep], z.t[keep], k * z.L)
+    if Ak.size < 2 * nb:
+        return None
+    y = np.log(np.maximum(Ak, 1e-300))
+    parts = np.array_split(np.arange(y.size), nb)
+    return np.array([y[p].mean() for p in parts]), np.array([twk[p].mean() for p in parts])
+
+
+def _saturation(z: _Zone, fit: _Fit) -> _Fit:
+    """A growing (decaying) verdict checked over the whole zone after any dying transient: a bounded
+    envelope (see :func:`_bounded`: quasi-periodic, the growth not consistent over the zone) or a
+    saturating one (the growth rate over the second half significantly below that over the first half,
+    by more than half) is no divergence (decay): ``lco`` when the zone's second half is steady (its
+    quarters' mean log-envelopes within +-5 %, at least 8 cycles), ``undecided`` otherwise."""
+    if fit.status not in ("divergent", "decaying"):
+        return fit
+    m = _transient_end(z)
+    t0 = float(z.tw[m] - 0.5 * z.L * z.dt) if m is not None else float(z.t[0])
+    sgn = 1.0 if fit.status == "divergent" else -1.0
+    bounded = _bounded(z, t0, fit.k, sgn)
+    mid = 0.5 * (t0 + float(z.t[-1]))
+    first, second = _best_fit_between(z, t0, mid, fit.k), _best_fit_between(z, mid, None, fit.k)
+    saturating = False
+    s1 = s2 = 0.0
+    if first is not None and second is not None:
+        (s1, e1, q1), (s2, e2, q2) = first, second
+        drop = sgn * (s1 - s2)
+        saturating = sgn * s1 > 0 and drop > max(q1, q2) * math.hypot(e1, e2) and sgn * s2 < 0.5 * sgn * s1
+    if not (bounded or saturating):
+        return fit
+    what = "bounded (the last quarter within the earlier range)" if bounded else "saturating"
+    late = _block_means(z, mid, fit.k, 4)
+    cyc = (float(z.t[-1]) + z.dt - mid) * z.f
+    steady = late is not None and float(np.ptp(late[0])) <= 2 * G_STEADY and cyc >= MIN_CYCLES_LCO
+    if steady:
+        return _replace(fit, "lco", f"{what}, the second half steady")
+    need = 2.0 * z.zone
+    if saturating and first is not None and second is not None and s1 != s2:
+        # the growth rate falls linearly from s1 (first half's centre) to s2: it reaches 0 ...
+        t1, t2 = 0.5 * (t0 + mid), 0.5 * (mid + float(z.t[-1]))
+        t_zero = t2 + s2 * (t2 - t1) / (s1 - s2)
+        need = max(need, float(t_zero - z.t[0]) + max(MIN_CYCLES_LCO / z.f if z.f > 0 else 0.0, 0.5 * z.zone))
+    out = _replace(fit, "undecided", f"{what}, the second half not yet steady")
+    out.need = need
+    return out
+
+
+def _replace(fit: _Fit, status: str, note: str) -> _Fit:
+    return _Fit(status, fit.sigma, fit.se, fit.cycles, fit.t_fit, fit.span, fit.tq, fit.k, note)
+
+
+def _best_fit_between(z: _Zone, a: float, b: float | None, k: int) -> tuple[float, float, float] | None:
+    """Growth rate, standard error and Student-t factor of the k-cycle log-envelope over [a, b)."""
+    keep = (z.t >= a) & ((z.t < b) if b is not None else True)
+    Ak, twk = _envelope(z.x[keep], z.t[keep], k * z.L)
+    if Ak.size < MIN_WINDOWS:
+        Ak, twk = _envelope(z.x[keep], z.t[keep], z.L)
+        if Ak.size < MIN_WINDOWS:
+            return None
+    sig, se, dof = _fit(twk, np.log(np.maximum(Ak, 1e-300)))
+    return sig, se, float(_stats.t.ppf(0.5 + CONFIDENCE / 2, dof))
+
+
+def _zone_needed(z: _Zone, fit: _Fit) -> float:
+    """The zone length (s) that would decide an undecided fit: the span over which the confidence
+    interval shrinks below the growth (se falls as span^-3/2) or 8 cycles fit, scaled to the zone."""
+    if math.isfinite(fit.need):
+        return fit.need
+    sig, se, span = fit.sigma, fit.se, fit.span
+    if sig != 0 and math.isfinite(se):
+        tneed = span * max((fit.tq * se / abs(sig)) ** (2 / 3), G_MATERIAL / max(abs(sig) * span, 1e-300), 1.0)
+    else:
+        tneed = math.inf
+    if fit.cycles < MIN_CYCLES_LCO and z.f > 0:
+        tneed = min(tneed, max(span, MIN_CYCLES_LCO / z.f))
+    return float(tneed / (span / z.zone)) if math.isfinite(tneed) else math.inf
+
+
+def _empty_verdict() -> dict[str, Any]:
+    return {"status": "undecided", "sigma": math.nan, "sigma_err": math.nan, "cycles": 0.0,
+            "t_fit": (math.nan, math.nan), "amplitude": 0.0, "frequency": 0.0,
+            "zone_needed": math.nan, "reason": ""}
+
+
+def _short_verdicts(out: dict[str, Any], z: _Zone | None, time: np.ndarray) -> bool:
+    """The verdicts that need no fit: too few samples, at rest. True when ``out`` is final."""
+    if z is None:
+        out["reason"] = "the zone after the forces holds fewer than 8 samples"
+        out["zone_needed"] = 16 * float(time[1] - time[0]) if time.size > 1 else math.nan
+        return True
+    out.update(frequency=z.f, amplitude=z.amplitude)
+    if z.pk == 0 or z.amplitude <= REST * z.pk:
+        out.update(status="decaying", cycles=z.cycles, t_fit=(float(z.t[0]), float(z.t[-1])),
+                   reason=f"at rest (final amplitude {z.amplitude:.3g} <= {REST:g} x peak {z.pk:.3g})")
+        return True
+    return False
+
+
 def sensor_verdict(s: np.ndarray, time: np.ndarray, t_start: float, zone_end: float,
                    peak: float | None = None) -> dict[str, Any]:
     """The verdict on one signal over the zone [t_start, zone_end) (the forces have ended).
 
-    The envelope is half the peak-to-peak over consecutive cycles of the dominant frequency; a
-    straight line fitted to its logarithm gives the growth rate sigma (1/s, > 0 growing) and its
-    standard error (with a sinusoid at the beat frequency and its harmonic in the regression when two
-    modes beat, and then only over spans of at least two beat periods). The fit is made over the last
-    quarter, the last half and, after a dying transient (an envelope minimum with a 1.5x drop before
+    The envelope is half the peak-to-peak over consecutive cycles of the dominant frequency (or over
+    2, 4, 8 cycles, which ride over beats); a straight line fitted to its logarithm gives the growth
+    rate sigma (1/s, > 0 growing) and its standard error. The fit is made over the last quarter, the
+    last half, the whole zone and, after a dying transient (an envelope minimum with a 1.5x drop before
     it), from that minimum on; the latest span that decides gives the status:
 
     * ``divergent``: sigma > 0 at the 99.5 % level (Student t) and the amplitude grows by more than
       0.2 % over the span; ``decaying``: the same for sigma < 0, or the final amplitude below 1e-3 of
       ``peak`` (default: the peak |s| over the zone) - at rest, also on a shifted rest position;
-    * ``lco``: the confidence interval of sigma * span within +-1 % over at least 8 cycles;
+    * ``lco``: the confidence interval of sigma * span within +-5 % over at least 8 cycles;
     * ``undecided``: none of these; ``zone_needed`` (s) is the zone length that would decide.
 
+    A growing or decaying fit is then checked over the whole zone after any dying transient (see
+    :func:`_saturation`): an envelope that stays within the range it had before (quasi-periodic) or
+    whose growth rate falls by more than half, significantly, from the zone's first half to its second
+    (saturating) is ``lco`` when the second half is steady, else ``undecided``.
+
     Returns a dict: status, sigma, sigma_err, cycles, t_fit (start, end), amplitude (mean envelope
-    over the last fit's final quarter, >= 1 cycle), frequency (Hz, over the end of the zone),
-    zone_needed (s, NaN unless undecided), reason (one line of text).
+    over the last eighth of the zone), frequency (Hz, over the second half of the zone), zone_needed
+    (s, NaN unless undecided), reason (one line of text).
     """
-    sel = (time >= t_start) & (time < zone_end)
-    t = time[sel]
-    x = np.asarray(s, dtype=float)[sel]
-    out: dict[str, Any] = {"status": "undecided", "sigma": math.nan, "sigma_err": math.nan, "cycles": 0.0,
-                           "t_fit": (math.nan, math.nan), "amplitude": 0.0, "frequency": 0.0,
-                           "zone_needed": math.nan, "reason": ""}
-    if x.size < 8:
-        out["reason"] = "the zone after the forces holds fewer than 8 samples"
-        out["zone_needed"] = 16 * float(time[1] - time[0]) if time.size > 1 else math.nan
+    out = _empty_verdict()
+    z = _zone_of(s, time, t_start, zone_end, peak)
+    if _short_verdicts(out, z, time):
         return out
-    dt = float(t[1] - t[0])
-    zone = float(t[-1] - t[0] + dt)
-    pk = float(np.max(np.abs(x))) if peak is None else float(peak)
-    half = x[x.size // 2:]
-    f = dominant_frequency(half, dt)
-    out["frequency"] = f
-    cycles_zone = f * zone
-    L = int(round(1.0 / (f * dt))) if f > 0 and cycles_zone >= 4 else max(2, x.size // 32)
-    L = max(2, min(L, x.size // 4))
-    A, tw = _envelope(x, t, L)
-    tail = A[-max(1, A.size // 8):]  # the final amplitude: the last eighth of the zone
-    out["amplitude"] = float(np.mean(tail)) if tail.size else 0.0
-    if pk == 0 or out["amplitude"] <= REST * pk:
-        out.update(status="decaying", sigma=math.nan, cycles=cycles_zone, t_fit=(float(t[0]), float(t[-1])),
-                   zone_needed=math.nan,
-                   reason=f"at rest (final amplitude {out['amplitude']:.3g} <= {REST:g} x peak {pk:.3g})")
-        return out
-    y = np.log(np.maximum(A, 1e-300))
-    nA = A.size
-    fracs = [0.75, 0.5, 0.0]  # candidate fit starts (fractions of the zone), the latest first
-    sm = np.convolve(y, np.ones(3) / 3, mode="same") if nA >= 3 else y
-    m = int(np.argmin(sm[1:-1]) + 1) if nA >= 3 else 0
-    if 0 < m < nA - MIN_WINDOWS and np.max(y[:m]) - sm[m] > math.log(TRANSIENT_DROP):
-        fracs.append((tw[m] - 0.5 * L * dt - t[0]) / zone)  # after a dying transient
-    fracs = sorted(set(fracs), reverse=True)
-    fits = []
-    for fr in fracs:
-        t_s = t[0] + fr * zone
-        best = None
-        for k in WINDOW_CYCLES:  # the envelope over k cycles: the least uncertain fit decides
-            Ak, twk = _envelope(x[t >= t_s - 1e-12 * zone], t[t >= t_s - 1e-12 * zone], k * L)
-            if Ak.size < MIN_WINDOWS:
-                break
-            sig, se, dof = _fit(twk, np.log(np.maximum(Ak, 1e-300)))
-            span = float(t[-1] + dt - (twk[0] - 0.5 * k * L * dt))
-            tq = float(_stats.t.ppf(0.5 + CONFIDENCE / 2, dof))
-            if best is None or tq * se < best[5] * best[2]:
-                best = (sig, se, tq, span, k, tq)
-        if best is None:
-            continue
-        sig, se, tq, span, k, _ = best
-        cyc = span * f if f > 0 else 0.0
-        G, c = sig * span, tq * se * span
-        if G - c > 0 and G > G_MATERIAL:
-            st = "divergent"
-        elif G + c < 0 and G < -G_MATERIAL:
-            st = "decaying"
-        elif abs(G) + c <= G_STEADY and cyc >= MIN_CYCLES_LCO:
-            st = "lco"
-        else:
-            st = "undecided"
-        fits.append((st, sig, se, cyc, (float(t[-1] + dt - span), float(t[-1] + dt)), span, tq, k))
-        if st != "undecided":
-            break
+    assert z is not None
+    fits = _span_fits(z)
     if not fits:
-        need = max(2 * MIN_WINDOWS * L * dt, 2 * MIN_CYCLES_LCO / f if f > 0 else 0.0)
-        out.update(zone_needed=float(need), cycles=cycles_zone,
-                   reason=f"too few cycles in the zone ({cycles_zone:.3g} at {f:.4g} Hz): a zone of "
+        need = max(2 * MIN_WINDOWS * z.L * z.dt, 2 * MIN_CYCLES_LCO / z.f if z.f > 0 else 0.0)
+        out.update(zone_needed=float(need), cycles=z.cycles,
+                   reason=f"too few cycles in the zone ({z.cycles:.3g} at {z.f:.4g} Hz): a zone of "
                           f"{need:.3g} s would decide")
         return out
-    st, sig, se, cyc, tf, span, tq, k = fits[-1] if fits[-1][0] != "undecided" else max(fits, key=lambda q: q[5])
-    out.update(status=st, sigma=sig, sigma_err=se, cycles=cyc, t_fit=tf)
-    beat = f", envelope over {k} cycles" if k > 1 else ""
-    text = (f"sigma {sig:+.4g} +- {se:.2g} 1/s over {tf[0]:.4g}-{tf[1]:.4g} s ({cyc:.3g} cycles at {f:.4g} Hz"
-            f"{beat}), amplitude {out['amplitude']:.4g}")
-    if st == "undecided":
-        frac = span / zone
-        if sig != 0 and math.isfinite(se):
-            tneed = span * max((tq * se / abs(sig)) ** (2 / 3), G_MATERIAL / max(abs(sig) * span, 1e-300), 1.0)
-        else:
-            tneed = math.inf
-        if cyc < MIN_CYCLES_LCO and f > 0:
-            tneed = min(tneed, max(span, MIN_CYCLES_LCO / f))
-        need = float(tneed / frac) if math.isfinite(tneed) else math.inf
-        out["zone_needed"] = need
+    fit = fits[-1] if fits[-1].status != "undecided" else max(fits, key=lambda q: q.span)
+    fit = _saturation(z, fit)
+    out.update(status=fit.status, sigma=fit.sigma, sigma_err=fit.se, cycles=fit.cycles, t_fit=fit.t_fit)
+    beat = f", envelope over {fit.k} cycles" if fit.k > 1 else ""
+    text = (f"sigma {fit.sigma:+.4g} +- {fit.se:.2g} 1/s over {fit.t_fit[0]:.4g}-{fit.t_fit[1]:.4g} s "
+            f"({fit.cycles:.3g} cycles at {z.f:.4g} Hz{beat}), amplitude {z.amplitude:.4g}")
+    if fit.note:
+        text += f"; {fit.note}"
+    if fit.status == "undecided":
+        out["zone_needed"] = need = _zone_needed(z, fit)
         text += f"; undecided: a zone of {need:.3g} s would decide"
     out["reason"] = text
     return out
