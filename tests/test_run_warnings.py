@@ -11,8 +11,9 @@ cancelled until the SWITCH) is changed in one way per case, so that exactly one 
   consistent loop value exists and the iterations stop at their limit;
 * Nyquist k: an aerodynamic table (QHHFILE) that ends at k = 0.05, far below the k = pi/DT
   REFC/(2V) the window's FFT needs;
-* exit 3 from NaN/Inf in the march: a USERFUN that returns NaN after t = 1 s, and a loop gain of
-  -1e12 (the march overflows).
+* exit 3 from NaN/Inf in the march: a USERFUN that returns NaN after t = 1 s; a loop gain of
+  -1e12 instead diverges so fast that only the early stop (TIMEF DIVLIM) keeps the march finite:
+  exit 0, status divergent.
 
 The thresholds asserted are the documented ones (docs/results.md): tail_ratio > 0.02, closure
 residual > 1e-2, unconverged_steps > 0, k needed above the table's last k.
@@ -132,15 +133,32 @@ def test_nyquist_k_warning(tmp_path: Path) -> None:
     assert not has(dr.run(deck(tmp_path, extra="AERO,0,10.0,1.2,1.0\nQHHFILE,q.h5\n")), NYQUIST)
 
 
-@pytest.mark.parametrize("sub", [("GAIN,SPRING,X,-400.0", "USERFUN,SPRING,X,userwarn:Nan"),
-                                 ("GAIN,SPRING,X,-400.0", "GAIN,SPRING,X,-1.0E12")], ids=["nan", "huge_gain"])
-def test_nan_in_the_march_exits_3(tmp_path: Path, sub: tuple[str, str]) -> None:
-    d = deck(tmp_path, sub)
+def test_nan_in_the_march_exits_3(tmp_path: Path) -> None:
+    d = deck(tmp_path, ("GAIN,SPRING,X,-400.0", "USERFUN,SPRING,X,userwarn:Nan"))
     out = tmp_path / "out.h5"
     r = CliRunner().invoke(main, ["run", d, "-o", str(out)])
     assert r.exit_code == 3, r.output
     assert "NaN or Inf" in r.output and "Traceback" not in r.output
     assert not out.exists()
+
+
+def test_huge_loop_gain_stops_early_as_divergent(tmp_path: Path) -> None:
+    """A loop gain of -1e12 (growth rate sqrt(1e12 / 2) ~ 7e5 1/s in the continuous system; the march
+    grows by ~e^2 a step): the early stop (TIMEF DIVLIM) ends the march before it overflows. Exit 0,
+    status divergent, the stop time and index in the file, every sample finite and those not marched
+    zero and marked."""
+    d = deck(tmp_path, ("GAIN,SPRING,X,-400.0", "GAIN,SPRING,X,-1.0E12"))
+    out = tmp_path / "out.h5"
+    r = CliRunner().invoke(main, ["run", d, "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    assert "early stop" in r.output and "Traceback" not in r.output
+    with h5py.File(out, "r") as f:
+        assert f.attrs["status"] == "divergent"
+        n = int(f.attrs["stop_index"])
+        t, x = f["time"][()], f["signals/X"][()]
+        assert 0 < n < t.size and f.attrs["stop_time"] == t[n]
+        assert np.all(np.isfinite(x)) and np.all(x[n:] == 0) and np.abs(x[:n]).max() > 0
+        assert np.all(f["stopped"][()] == (np.arange(t.size) >= n))
 
 
 ROOT = Path(__file__).resolve().parent.parent
