@@ -11,7 +11,7 @@ import numpy as np
 
 @dataclass
 class Result:
-    """The IOM response of one deck (``shared/spec/results.md``).
+    """The IOM response of one deck (the layout: ``docs/results.md``).
 
     ``signals`` are the nonlinear block's signals by upper-case name (increments over the
     static state when the deck has a PRELOAD); ``xi`` (N, n) the total modal displacements;

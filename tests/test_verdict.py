@@ -85,6 +85,82 @@ def test_grow_then_saturate_lco() -> None:
     assert v["amplitude"] == pytest.approx(1.0, rel=1e-2)
 
 
+def _last_quarter_rise(amp: np.ndarray) -> float:
+    z = amp[T >= T0]
+    return float(z[-1] / z[-z.size // 4])
+
+
+@pytest.mark.parametrize("period, phase", [(6.0, 1.5), (7.0, 3.0), (5.0, 5.5)])
+def test_bounded_lco_rising_in_the_last_quarter_is_not_divergent(period: float, phase: float) -> None:
+    """A bounded quasi-periodic LCO (envelope 1 +- 6 %, slowly modulated) whose envelope rises over the
+    last quarter (by 10-13 %) after it fell before: the last-quarter fit alone says divergent, the
+    zone says bounded. A steady second half: lco."""
+    amp = 1 + 0.06 * np.sin(2 * np.pi * (T - T0) / period + phase)
+    assert _last_quarter_rise(amp) > 1.09
+    assert sensor_verdict(amp * np.sin(W * T), T, 10.0, T1)["status"] == "divergent"  # the last quarter alone
+    v = verdict(amp * np.sin(W * T))
+    assert v["status"] == "lco", v["reason"]
+    assert "bounded" in v["reason"]
+
+
+def test_a_bounded_modulated_lco_is_never_divergent_or_decaying() -> None:
+    """Envelope 1 +- 6 % modulated with periods of 5-8 s at every phase (0.5 rad steps): lco, or
+    undecided naming a longer zone; never divergent or decaying."""
+    for period in (5.0, 6.0, 7.0, 8.0):
+        for phase in np.arange(0.0, 6.3, 0.5):
+            amp = 1 + 0.06 * np.sin(2 * np.pi * (T - T0) / period + phase)
+            v = verdict(amp * np.sin(W * T))
+            assert v["status"] in ("lco", "undecided"), (period, phase, v["reason"])
+            if v["status"] == "undecided":
+                assert 12.0 < v["zone_needed"] < math.inf
+
+
+def test_bounded_lco_falling_in_the_last_quarter_is_not_decaying() -> None:
+    """The same, falling by 7 % over the last quarter; the envelope came back before: not decaying."""
+    amp = 1 + 0.06 * np.sin(2 * np.pi * (T - T0) / 8.0 + 2.0)
+    assert _last_quarter_rise(amp) < 0.95
+    v = verdict(amp * np.sin(W * T))
+    assert v["status"] in ("lco", "undecided"), v["reason"]
+    if v["status"] == "undecided":
+        assert 12.0 < v["zone_needed"] < math.inf
+
+
+def test_plunge_rising_6_percent_in_the_last_quarter_of_a_bounded_lco() -> None:
+    """A pitch LCO's plunge: two incommensurate tones 0.15 Hz apart (a beat of 6.7 s), the envelope
+    rising 6 % over the last quarter (the last quarter alone: divergent): lco, never divergent."""
+    s = np.sin(W * T) + 0.03 * np.sin(2 * np.pi * 4.15 * T)
+    last = T >= 10.0
+    a = [0.5 * np.ptp(c) for c in np.array_split(s[last], 12)]
+    assert a[-1] / a[0] == pytest.approx(1.06, abs=0.01)
+    assert sensor_verdict(s, T, 10.0, T1)["status"] == "divergent"
+    v = verdict(s)
+    assert v["status"] == "lco", v["reason"]
+
+
+def test_growth_in_the_gap_overshoot_then_steady_lco() -> None:
+    """Grows (the freeplay gap), overshoots by 30 % and settles on the LCO: the late decay onto the
+    LCO is no decay to rest: lco with its amplitude."""
+    amp = 1.0 / (1.0 + 50 * np.exp(-1.2 * (T - T0))) * (1 + 0.3 * np.exp(-0.5 * (T - T0)) * (T > 4))
+    v = verdict(amp * np.sin(W * T))
+    assert v["status"] == "lco", v["reason"]
+    assert v["amplitude"] == pytest.approx(1.0, rel=1e-2)
+    v = verdict((1 + np.exp(-0.4 * (T - T0))) * np.sin(W * T))  # from above onto the LCO
+    assert v["status"] == "lco" and "saturating" in v["reason"], v["reason"]
+
+
+def test_saturating_but_not_yet_steady_is_undecided_and_the_zone_it_names_decides() -> None:
+    """A logistic envelope still rising 20 % over the last quarter, its growth rate falling: not
+    divergent; the zone it names is long enough for the verdict lco."""
+    amp = 1.0 / (1.0 + 200 * np.exp(-0.6 * (T - T0)))
+    v = verdict(amp * np.sin(W * T))
+    assert v["status"] == "undecided" and "saturating" in v["reason"], v["reason"]
+    need = v["zone_needed"]
+    assert 12.0 < need < 60.0
+    t2 = np.arange(0.0, T0 + need, DT)
+    a2 = 1.0 / (1.0 + 200 * np.exp(-0.6 * (t2 - T0)))
+    assert sensor_verdict(a2 * np.sin(W * t2), t2, T0, t2[-1] + DT)["status"] == "lco"
+
+
 def test_at_rest_on_a_shifted_equilibrium() -> None:
     s = 0.3 * (1 - np.exp(-2 * (T - T0))) * (T > T0) + np.exp(-2.5 * (T - T0)) * np.sin(W * T) * (T > T0)
     v = verdict(s)
@@ -219,3 +295,57 @@ def test_linear_section_bisected_to_2_cm_per_s_holds_the_pk_flutter_speed(tmp_pa
     assert vf == pytest.approx(68.18, abs=0.01)
     lo, hi = _bisect(tmp_path, ROOT / "decks" / "section" / "section_linear.dat", 67.0, 69.5, 0.02)
     assert hi - lo <= 0.02 and lo <= vf <= hi
+
+
+# --- end to end: a freeplay LCO below the linear flutter speed, against a direct integration ----
+def test_freeplay_lco_below_flutter_matches_a_direct_integration(tmp_path: Path) -> None:
+    """decks/section/section_freeplay.dat: the section's pitch spring K_alpha with a 1.5 deg total
+    freeplay at 55 m/s (0.81 U_F). Inside the gap the section flutters; the response grows and
+    saturates on a limit cycle. `dynresp run` must call it ``lco`` and print its amplitude and
+    frequency. The reference: the same equations (Theodorsen with Jones' lag states, the freeplay
+    moment) integrated by scipy (tests/reference/section.py, LSODA, rtol 1e-10: its amplitude moves
+    by 3e-8 relative at rtol 1e-8). The IOM amplitude at DT agrees with it to the march's
+    discretization error: within 3x the change from DT to DT/2 (measured 2.7e-4 relative at DT,
+    5.1e-5 at DT/2), and the error falls by more than 3x when DT is halved (second order)."""
+    import dynresp_py as dr
+    from tests.reference import SECTION_DIR, make_section_module
+    from tests.reference.section import OneMinusCos, SectionParams, element_from_spec, simulate
+
+    ms = make_section_module()
+    c = ms.CASES["freeplay"]
+    deck = SECTION_DIR / c["deck"]
+    assert c["V"] < ms.U_FLUTTER
+
+    def amplitude(t: np.ndarray, x: np.ndarray) -> float:  # half the peak-to-peak over the zone's last second
+        m = (t >= c["toff"] - 1.0) & (t < c["toff"])
+        return 0.5 * float(np.ptp(x[m]))
+
+    ref = simulate(c["V"], element_from_spec(ms.element_of("freeplay")),
+                   OneMinusCos(c["scale"], ms.PULSE_T1, ms.PULSE_T2), c["twf"] - ms.TW0, ms.DT / 2,
+                   toff=c["toff"], kf=ms.derived()["KF"], rtol=1e-10, p=SectionParams(**ms.SECTION))
+    a_ref = amplitude(ref.time, ref.alpha)
+    assert a_ref > 3 * ms.FREEPLAY_GAP_DEG * np.pi / 180 / 2  # a real LCO, well outside the gap
+    zone = (ref.time >= c["toff"] - 4.0) & (ref.time < c["toff"])
+    up = np.nonzero((ref.alpha[zone][:-1] < 0) & (ref.alpha[zone][1:] >= 0))[0]
+    f_ref = (up.size - 1) / ((up[-1] - up[0]) * ms.DT / 2)  # upward zero crossings over the last 4 s
+
+    out = tmp_path / "fp.h5"
+    cp = _dynresp("run", str(deck), "-o", str(out))
+    assert cp.returncode == 0, cp.stderr
+    assert "LCO" in cp.stdout.splitlines()[2]
+    line = next(ln for ln in cp.stdout.splitlines() if ln.strip().startswith("TH "))
+    assert "amplitude" in line and "Hz" in line and "lco" in line
+    with h5py.File(out, "r") as f:
+        assert f.attrs["status"] == "lco", f.attrs["status_reason"]
+        e = f["envelope/TH"].attrs
+        assert float(e["frequency"]) == pytest.approx(f_ref, rel=2e-3)  # spectral peak, 0.2 Hz bins
+        assert float(e["amplitude"]) == pytest.approx(a_ref, rel=1e-2)  # the envelope over the last eighth
+        a1 = amplitude(f["time"][()], f["signals/TH"][()])
+    res = dr.run(str(deck), overrides={"TIMEF.1.DT": ms.DT / 2})
+    assert res.status == "lco", res.status_reason
+    a2 = amplitude(res.time, np.asarray(res.signals["TH"]))
+    e1, e2 = abs(a1 - a_ref), abs(a2 - a_ref)
+    print(f"freeplay LCO: {np.degrees(a_ref):.5f} deg at {f_ref:.4f} Hz (reference); IOM error "
+          f"{e1 / a_ref:.2e} at DT, {e2 / a_ref:.2e} at DT/2")
+    assert e2 < e1 / 3
+    assert e1 <= 3 * abs(a1 - a2)

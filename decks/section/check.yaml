@@ -9,4 +9,4 @@ signals:
   outputs/1_3: {}
 status: true
 decks: [section_linear.dat, section_softening.dat, section_hysteresis.dat, section_preload.dat,
-        section_hardening.dat, main_demo.dat]
+        section_hardening.dat, section_freeplay.dat, main_demo.dat]

@@ -96,6 +96,13 @@ HARD_TABLE_STEP_DEG, HARD_TABLE_MAX_DEG = 1.0, 15.0
 # 4.5 s (the 2.4 s zone of the other decks leaves it undecided), so its zone ends at 6.5 s (margin) and
 # its window keeps a decay zone of 1.7 s after it.
 HARD_TOFF, HARD_TWF = 6.5, 8.192
+# freeplay (Conner / Tang / Dowell-like): the pitch spring K_alpha with a total gap of 1.5 deg, at
+# 55 m/s = 0.81 U_F, below the linear flutter speed. Inside the gap the pitch has no spring and the
+# section flutters; the response grows and saturates on the LCO whose describing-function stiffness
+# (about 0.72 K_alpha, amplitude about 4.5 half-gaps) flutters at 55 m/s. The LCO forms over several
+# seconds: a 9.9 s simulation zone, a decay zone of 2 s.
+FREEPLAY_GAP_DEG = 1.5
+FREE_TOFF, FREE_TWF = 10.0, 12.0
 
 # The table's reduced frequencies: dense where Jones' lags act, coarser above.
 K_MAX = 80.0
@@ -121,6 +128,10 @@ CASES: dict[str, dict] = {
     "hardening": dict(deck="section_hardening.dat", V=75.0, scale=50.0, element="hardening",
                       title="hardening actuator (NLTABLE) at 1.1 U_F: limit-cycle oscillation",
                       toff=HARD_TOFF, twf=HARD_TWF),
+    "freeplay": dict(deck="section_freeplay.dat", V=55.0, scale=100.0, element="freeplay",
+                     title=f"FREEPLAY pitch spring (total gap {FREEPLAY_GAP_DEG:g} deg) at 0.81 U_F: "
+                           "limit-cycle oscillation below the linear flutter speed",
+                     toff=FREE_TOFF, twf=FREE_TWF),
     "main_demo": dict(deck="main_demo.dat", V=62.0, scale=125.0, element="slider",
                       title="the README demo: softening + hysteresis at 0.91 U_F, just below the "
                             "excitation threshold (DFORCE.1.SCALE=140 flutters)"),
@@ -179,7 +190,8 @@ def hardening_table() -> tuple[np.ndarray, np.ndarray]:
 
 def element_of(case: str) -> dict:
     """The pitch element of a case as plain data: {'type': 'linear', 'k'} / {'type': 'gain', 'x', 'g'}
-    / {'type': 'slider', 'k', 'f'} / {'type': 'table', 'x', 'y'} (for the reference)."""
+    / {'type': 'slider', 'k', 'f'} / {'type': 'table', 'x', 'y'} / {'type': 'freeplay', 'k', 'gap'}
+    (for the reference)."""
     kind = CASES[case]["element"]
     if kind == "linear":
         return dict(type="linear", k=derived()["K_alpha"])
@@ -192,6 +204,8 @@ def element_of(case: str) -> dict:
     if kind == "hardening":
         x, y = hardening_table()
         return dict(type="table", x=x, y=y)
+    if kind == "freeplay":
+        return dict(type="freeplay", k=derived()["K_alpha"], gap=FREEPLAY_GAP_DEG * DEG)
     raise KeyError(kind)
 
 
@@ -393,6 +407,12 @@ def _element_cards(kind: str) -> list[str]:
                 f"$ (N m against rad) tabulated every {HARD_TABLE_STEP_DEG:g} deg over "
                 f"+-{HARD_TABLE_MAX_DEG:g} deg (never reached)",
                 "NLTABLE, MEL, TH, 20", *_table(20, x, y)]
+    if kind == "freeplay":
+        return [f"$ the actuator: a pitch spring K_alpha with freeplay, a total gap of {FREEPLAY_GAP_DEG:g} deg "
+                "(MEL = 0 inside",
+                "$ +-GAP/2, K_alpha (TH -+ GAP/2) outside)",
+                "$         NAME IN  K (N m/rad)  GAP (rad)",
+                f"FREEPLAY, MEL, TH, {_f(derived()['K_alpha'])}, {_f(FREEPLAY_GAP_DEG * DEG)}"]
     raise KeyError(kind)
 
 

@@ -1,4 +1,4 @@
-"""HDF5 result files (``shared/spec/results.md``), written atomically.
+"""HDF5 result files (the layout: ``docs/results.md``), written atomically.
 
 Every writer goes through :func:`dynresp_py.fileio.atomic_h5` (a temporary file renamed
 into place when complete), so a failed run never leaves a partial file at the output path.

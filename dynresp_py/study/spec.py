@@ -1,4 +1,4 @@
-"""STUDY.yaml: reading and validating a parametric study (``shared/spec/study.md``).
+"""STUDY.yaml: reading and validating a parametric study (``docs/studies.md``).
 
 A study file names a deck (or several, as series), fixed overrides, grid axes and an
 optional boundary search. :func:`load_study` reads it into a :class:`StudySpec`, with

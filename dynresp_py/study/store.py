@@ -1,4 +1,4 @@
-"""The study result file (HDF5, as ``shared/spec/study.md``), ``study.csv`` and ``study.png``.
+"""The study result file (HDF5, as ``docs/results.md`` describes it), ``study.csv`` and ``study.png``.
 
 Layout (P points, R runs, S steps):
 
