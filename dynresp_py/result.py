@@ -69,9 +69,11 @@ class Result:
                          "envelope amplitude, dominant frequency, envelope growth rate")
             for s in self.sensors:
                 e = self.envelope.get(s, {})
+                sig = e.get("sigma", float("nan"))
+                rate = (f"sigma {sig:+.4g} +- {e.get('sigma_err', float('nan')):.2g} 1/s" if sig == sig
+                        else "at rest" if "at rest" in str(e.get("reason", "")) else "no growth rate")
                 lines.append(f"  {s:<8} peak {self.peak(s):<12.6g} amplitude {e.get('amplitude', float('nan')):<12.6g}"
-                             f" {e.get('frequency', float('nan')):<9.4g} Hz  sigma {e.get('sigma', float('nan')):+.4g}"
-                             f" +- {e.get('sigma_err', float('nan')):.2g} 1/s  {e.get('status', '')}")
+                             f" {e.get('frequency', float('nan')):<9.4g} Hz  {rate}  {e.get('status', '')}")
         if self.static:
             lines.append("static state (PRELOAD): " + ", ".join(f"{k}={v:.6g}" for k, v in self.static.items()))
         d = self.diagnostics
