@@ -220,6 +220,7 @@ def test_dynresp_run_finds_the_closed_form_growth_rate(tmp_path: Path, gain: flo
             assert float(e["frequency"]) == pytest.approx(np.sqrt(400 / M - exact**2) / (2 * np.pi), rel=1e-2)
         assert "sigma" in cp.stdout.splitlines()[2]  # the status line says why
     (s1, _), (s2, se2) = sig[0.002], sig[0.001]
+    print(f"closed form sigma {exact:+.4g} 1/s: {s1:+.5g} at DT, {s2:+.5g} +- {se2:.2g} at DT/2")
     assert abs(s2 - exact) < abs(s1 - exact)  # the error falls with DT
     assert abs(s2 - exact) <= 3 * abs(s1 - s2) + 3 * se2
 
@@ -285,6 +286,7 @@ def test_linear_missile_fin_bracket_holds_the_g_method_flutter_speed(tmp_path: P
     vf = _fine_flutter(tmp_path, ROOT / "decks" / "missile_fin" / "flutter.dat", "FLFACT,2,149.0,THRU,151.5,51")
     assert vf == pytest.approx(150.19, abs=0.01)
     lo, hi = _bisect(tmp_path, ROOT / "decks" / "missile_fin" / "fin_linear.dat", 80.0, 160.0, 0.5)
+    print(f"missile fin linear: bracket {lo:.3f}-{hi:.3f} m/s, g-method {vf:.3f} m/s")
     assert hi - lo <= 0.5 and lo <= vf <= hi
 
 
@@ -294,6 +296,7 @@ def test_linear_section_bisected_to_2_cm_per_s_holds_the_pk_flutter_speed(tmp_pa
     vf = _fine_flutter(tmp_path, ROOT / "decks" / "section" / "flutter.dat", "FLFACT,10,67.5,THRU,69.0,301")
     assert vf == pytest.approx(68.18, abs=0.01)
     lo, hi = _bisect(tmp_path, ROOT / "decks" / "section" / "section_linear.dat", 67.0, 69.5, 0.02)
+    print(f"section linear: bracket {lo:.4f}-{hi:.4f} m/s, p-k {vf:.4f} m/s")
     assert hi - lo <= 0.02 and lo <= vf <= hi
 
 
