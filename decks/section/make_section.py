@@ -92,6 +92,18 @@ SOFT_TABLE_DEG = (0.0, 0.5, 1.0, 1.25, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0, 8
 HARDENING_C = 40.0
 HARD_TABLE_STEP_DEG, HARD_TABLE_MAX_DEG = 1.0, 15.0
 
+# The hardening LCO grows from the pulse and saturates: its verdict needs a simulation zone of about
+# 4.5 s (the 2.4 s zone of the other decks leaves it undecided), so its zone ends at 6.5 s (margin) and
+# its window keeps a decay zone of 1.7 s after it.
+HARD_TOFF, HARD_TWF = 6.5, 8.192
+# freeplay (Conner / Tang / Dowell-like): the pitch spring K_alpha with a total gap of 1.5 deg, at
+# 55 m/s = 0.81 U_F, below the linear flutter speed. Inside the gap the pitch has no spring and the
+# section flutters; the response grows and saturates on the LCO whose describing-function stiffness
+# (about 0.72 K_alpha, amplitude about 4.5 half-gaps) flutters at 55 m/s. The LCO forms over several
+# seconds: a 9.9 s simulation zone, a decay zone of 2 s.
+FREEPLAY_GAP_DEG = 1.5
+FREE_TOFF, FREE_TWF = 10.0, 12.0
+
 # The table's reduced frequencies: dense where Jones' lags act, coarser above.
 K_MAX = 80.0
 
@@ -114,12 +126,18 @@ CASES: dict[str, dict] = {
                     preload=2.0 * DEG,
                     title="hysteresis + PRELOAD of 2 deg (initial angle of attack) at 0.75 U_F"),
     "hardening": dict(deck="section_hardening.dat", V=75.0, scale=50.0, element="hardening",
-                      title="hardening actuator (NLTABLE) at 1.1 U_F: limit-cycle oscillation"),
+                      title="hardening actuator (NLTABLE) at 1.1 U_F: limit-cycle oscillation",
+                      toff=HARD_TOFF, twf=HARD_TWF),
+    "freeplay": dict(deck="section_freeplay.dat", V=55.0, scale=100.0, element="freeplay",
+                     title=f"FREEPLAY pitch spring (total gap {FREEPLAY_GAP_DEG:g} deg) at 0.81 U_F: "
+                           "limit-cycle oscillation below the linear flutter speed",
+                     toff=FREE_TOFF, twf=FREE_TWF),
     "main_demo": dict(deck="main_demo.dat", V=62.0, scale=125.0, element="slider",
                       title="the README demo: softening + hysteresis at 0.91 U_F, just below the "
                             "excitation threshold (DFORCE.1.SCALE=140 flutters)"),
 }
-"""The demo cases. Every deck shares DT, TW0, TWF, TOFF, PULSE_T1, PULSE_T2."""
+"""The demo cases. Every deck shares DT, TW0, PULSE_T1, PULSE_T2, and TWF, TOFF unless the case
+sets ``twf``, ``toff``."""
 
 
 # ---------------------------------------------------------------------------------------------
@@ -172,7 +190,8 @@ def hardening_table() -> tuple[np.ndarray, np.ndarray]:
 
 def element_of(case: str) -> dict:
     """The pitch element of a case as plain data: {'type': 'linear', 'k'} / {'type': 'gain', 'x', 'g'}
-    / {'type': 'slider', 'k', 'f'} / {'type': 'table', 'x', 'y'} (for the reference)."""
+    / {'type': 'slider', 'k', 'f'} / {'type': 'table', 'x', 'y'} / {'type': 'freeplay', 'k', 'gap'}
+    (for the reference)."""
     kind = CASES[case]["element"]
     if kind == "linear":
         return dict(type="linear", k=derived()["K_alpha"])
@@ -185,6 +204,8 @@ def element_of(case: str) -> dict:
     if kind == "hardening":
         x, y = hardening_table()
         return dict(type="table", x=x, y=y)
+    if kind == "freeplay":
+        return dict(type="freeplay", k=derived()["K_alpha"], gap=FREEPLAY_GAP_DEG * DEG)
     raise KeyError(kind)
 
 
@@ -348,13 +369,13 @@ def _aero_cards(V: float, qhh: str = "qhh_jones.h5") -> list[str]:
     ]
 
 
-def _time_cards(scale: float) -> list[str]:
+def _time_cards(scale: float, twf: float = TWF, toff: float = TOFF) -> list[str]:
     return [
         "$ ---- time window and excitation ----------------------------------------------------------",
-        f"$ DT = {DT:g} s: 155 steps per flutter period; {int(round((TWF - TW0) / DT))} steps; "
-        f"simulation zone t < {TOFF:g} s",
+        f"$ DT = {DT:g} s: 155 steps per flutter period; {int(round((twf - TW0) / DT))} steps; "
+        f"simulation zone t < {toff:g} s",
         "$      SID  TW0  TWF    DT",
-        f"TIMEF, 1, {_f(TW0)}, {_f(TWF)}, {_f(DT)}",
+        f"TIMEF, 1, {_f(TW0)}, {_f(twf)}, {_f(DT)}",
         "$ 1-cosine pitch-moment pulse (N m, nose-up) lasting half a flutter period",
         "$       SID G  C  SCALE   TYPE   T1   T2",
         f"DFORCE, 1, 1, 5, {_f(scale)}, OMCOS, {_f(PULSE_T1)}, {_f(PULSE_T2)}",
@@ -386,10 +407,16 @@ def _element_cards(kind: str) -> list[str]:
                 f"$ (N m against rad) tabulated every {HARD_TABLE_STEP_DEG:g} deg over "
                 f"+-{HARD_TABLE_MAX_DEG:g} deg (never reached)",
                 "NLTABLE, MEL, TH, 20", *_table(20, x, y)]
+    if kind == "freeplay":
+        return [f"$ the actuator: a pitch spring K_alpha with freeplay, a total gap of {FREEPLAY_GAP_DEG:g} deg "
+                "(MEL = 0 inside",
+                "$ +-GAP/2, K_alpha (TH -+ GAP/2) outside)",
+                "$         NAME IN  K (N m/rad)  GAP (rad)",
+                f"FREEPLAY, MEL, TH, {_f(derived()['K_alpha'])}, {_f(FREEPLAY_GAP_DEG * DEG)}"]
     raise KeyError(kind)
 
 
-def _block_cards(kind: str, preload: float | None) -> list[str]:
+def _block_cards(kind: str, preload: float | None, toff: float = TOFF) -> list[str]:
     d = derived()
     L = [
         "$ ---- the nonlinear block: the paper's NL plant (section 2.5, figure 4) ------------------",
@@ -401,7 +428,7 @@ def _block_cards(kind: str, preload: float | None) -> list[str]:
         "$ the restoring element is wired with a minus sign: applied moment = CANCEL - MEL",
         "SUM, MNL, CANCEL, 1.0, MEL, -1.0",
         "$ end of the simulation zone: the whole block switches off and KF alone remains",
-        f"SWITCH, SW, MNL, {_f(TOFF)}",
+        f"SWITCH, SW, MNL, {_f(toff)}",
         "$       AID G  C  SIG",
         "ACTUATOR, 1, 1, 5, SW",
     ]
@@ -440,8 +467,9 @@ def _header(name: str, case: dict) -> list[str]:
 def deck_text(name: str) -> str:
     """The text of one case's deck (self-contained)."""
     c = CASES[name]
-    lines = (_header(name, c) + _structure_cards() + _aero_cards(c["V"]) + _time_cards(c["scale"])
-             + _block_cards(c["element"], c.get("preload")) + _output_cards())
+    twf, toff = c.get("twf", TWF), c.get("toff", TOFF)
+    lines = (_header(name, c) + _structure_cards() + _aero_cards(c["V"]) + _time_cards(c["scale"], twf, toff)
+             + _block_cards(c["element"], c.get("preload"), toff) + _output_cards())
     return "\n".join(lines) + "\n"
 
 
