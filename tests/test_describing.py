@@ -184,3 +184,33 @@ def test_slider_closed_form_limits() -> None:
     A = 0.1
     N = slider_df([K], [F], A)[0]
     assert np.pi * A * A * N.imag == pytest.approx(4 * F * (A - F / K), rel=1e-12)
+
+
+@pytest.mark.parametrize(("amp", "bias"), [(0.01, 0.0), (0.05, 0.0), (0.03, 0.02)])
+def test_nlcubic_against_projection(amp: float, bias: float) -> None:
+    """NLCUBIC y = K1 x + K3 x^3: the closed form against the Fourier projection of one sampled
+    cycle (a trigonometric polynomial of degree 3: the projection is exact with > 6 samples)."""
+    from dynresp_py.nonlinear.describing import nlcubic_df
+
+    K1, K3 = 2.0e3, -4.0e5
+    psi = 2 * np.pi * np.arange(64) / 64
+    x = bias + amp * np.cos(psi)
+    ref = _project(K1 * x + K3 * x ** 3, psi, amp)
+    got = nlcubic_df(K1, K3, amp, bias)[0]
+    assert abs(got - ref) <= 1e-12 * abs(K1)
+
+
+def test_registry_dispatch() -> None:
+    """Every nonlinear element kind of the registry carries its describing function, and node_df
+    goes through it (SLIDER and FREEPLAY against the functions themselves: the wiring)."""
+    from dynresp_py.nonlinear.describing import node_df
+    from dynresp_py.nonlinear.kinds import DESCRIBED, KINDS
+
+    assert set(DESCRIBED) == {n for n, k in KINDS.items() if k.nonlinear}
+    assert KINDS["GAIN"].describing is not None
+    K, F = np.array([10.0, 5.0]), np.array([0.1, 0.3])
+    np.testing.assert_array_equal(node_df("SLIDER", {"K": K, "F": F}, [0.02, 0.2]), slider_df(K, F, [0.02, 0.2]))
+    np.testing.assert_array_equal(node_df("FREEPLAY", {"K": 3.0, "GAP": 0.1}, [0.2], 0.01),
+                                  freeplay_df(3.0, 0.1, [0.2], 0.01))
+    with pytest.raises(ValueError):
+        node_df("SUM", {}, [0.1])

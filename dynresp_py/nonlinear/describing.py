@@ -149,6 +149,20 @@ def userfun_df(obj: Any, amplitude: Any, bias: float = 0.0, *, steps: int = 8192
     return out
 
 
+def nlcubic_df(K1: float, K3: float, amplitude: Any, bias: float = 0.0) -> np.ndarray:
+    """NLCUBIC ``y = K1 x + K3 x^3``: the first harmonic of ``K1 (B + A cos) + K3 (B + A cos)^3`` is
+    ``N = K1 + K3 (3 B^2 + 3 A^2 / 4)`` (closed form, real). K1 in output per input unit, K3 per
+    input unit cubed, A and B in input units."""
+    A = np.atleast_1d(np.asarray(amplitude, dtype=float))
+    return (float(K1) + float(K3) * (3.0 * float(bias) ** 2 + 0.75 * A * A)).astype(complex)
+
+
+def linear_df(gain: float, amplitude: Any) -> np.ndarray:
+    """A linear element ``y = gain x`` (GAIN): ``N = gain`` at every amplitude."""
+    A = np.atleast_1d(np.asarray(amplitude, dtype=float))
+    return np.full(A.shape, complex(gain))
+
+
 def node_breakpoints(kind: str, params: dict[str, Any], bias: float = 0.0) -> np.ndarray:
     """The input amplitudes at which an element's behaviour changes (for the default range):
     |x_i - B| of a table's abscissae, F_j / K_j of the slider pairs, GAP / 2 (+-B) of a freeplay."""
@@ -160,6 +174,8 @@ def node_breakpoints(kind: str, params: dict[str, Any], bias: float = 0.0) -> np
     elif kind == "FREEPLAY":
         d = 0.5 * float(params["GAP"])
         b = np.abs(np.array([d - bias, -d - bias]))
+    elif kind == "NLCUBIC" and float(params["K3"]) != 0.0:
+        b = np.array([np.sqrt(abs(float(params["K1"]) / float(params["K3"])))])   # cubic term = linear one
     else:
         b = np.zeros(0)
     return np.unique(b[b > 0])
@@ -167,17 +183,12 @@ def node_breakpoints(kind: str, params: dict[str, Any], bias: float = 0.0) -> np
 
 def node_df(kind: str, params: dict[str, Any], amplitude: Any, bias: float = 0.0,
             user: Any = None) -> np.ndarray:
-    """The describing function of one signal-graph node (``Node.kind``, ``Node.params``)."""
-    if kind == "SLIDER":
-        return slider_df(params["K"], params["F"], amplitude, bias)
-    if kind == "FREEPLAY":
-        return freeplay_df(params["K"], params["GAP"], amplitude, bias)
-    if kind == "NLTABLE":
-        return nltable_df(params["x"], params["y"], amplitude, bias)
-    if kind == "NLGAIN":
-        return nlgain_df(params["x"], params["y"], amplitude, bias)
-    if kind == "USERFUN":
-        if user is None:
-            raise ValueError("a USERFUN describing function needs the user element object")
-        return userfun_df(user, amplitude, bias)
-    raise ValueError(f"{kind} is not a nonlinear element")
+    """The describing function of one signal-graph node (``Node.kind``, ``Node.params``): the
+    ``describing`` slot of its :class:`~dynresp_py.nonlinear.kinds.ElementKind` (one array of
+    complex N over ``amplitude``). ``user`` is the USERFUN element object (None otherwise)."""
+    from .kinds import KINDS
+
+    k = KINDS.get(kind)
+    if k is None or k.describing is None or not k.nonlinear:
+        raise ValueError(f"{kind} is not a nonlinear element with a describing function")
+    return k.describing(params, amplitude, bias, user)

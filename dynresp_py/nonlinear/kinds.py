@@ -20,8 +20,10 @@ from typing import Any
 
 import numpy as np
 
+from . import describing as df
+
 Params = dict[str, Any]
-DescribingFunction = Callable[[Params, float], complex]
+DescribingFunction = Callable[[Params, Any, float, Any], np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -38,8 +40,10 @@ class ElementKind:
     ``static_in + increment`` and returning ``output - static_out`` when the deck has a
     PRELOAD (linear kinds act on increments directly). ``stateful``: has committed state
     (then ``pack`` returns a positive state size). ``describing``: the describing function
-    ``f(params, amplitude) -> complex`` (first harmonic of the output over the amplitude of a
-    sinusoidal input, input units), or None when the kind has none yet.
+    ``f(params, amplitude, bias, user) -> N`` (complex array over the amplitudes: the first harmonic
+    of the output over the amplitude of the input ``bias + A cos(psi)``, input units; ``user`` the
+    USERFUN element object, None for the others; :mod:`dynresp_py.nonlinear.describing`), or None
+    for a kind that is not an element of one input (SENSOR, SUM, SWITCH).
     """
 
     card: str
@@ -107,6 +111,12 @@ def _slider_params(deck: Any, card: Any) -> Params:
             "F": np.array([g["F"] for g in groups], dtype=float)}
 
 
+def _userfun_df(p: Params, a: Any, b: float, user: Any) -> np.ndarray:
+    if user is None:
+        raise ValueError("a USERFUN describing function needs the user element object")
+    return df.userfun_df(user, a, b)
+
+
 KINDS: dict[str, ElementKind] = {}
 
 
@@ -126,23 +136,32 @@ def element(kind: ElementKind) -> ElementKind:
 SENSOR = element(ElementKind(
     "SENSOR", 0, _no_inputs, _no_params, _nothing, nonlinear=False))
 GAIN = element(ElementKind(
-    "GAIN", 1, lambda c: [("IN", c["IN"], c["K"])], _no_params, _nothing, nonlinear=False))
+    "GAIN", 1, lambda c: [("IN", c["IN"], c["K"])], _no_params, _nothing, nonlinear=False,
+    describing=lambda p, a, b, u: df.linear_df(1.0, a)))   # the gain K sits on the input weight
 SUM = element(ElementKind(
     "SUM", 2, lambda c: [(f"IN{j}", g["IN"], g["S"]) for j, g in enumerate(c.groups(), start=1)],
     _no_params, _nothing, nonlinear=False))
 SWITCH = element(ElementKind(
     "SWITCH", 3, _one_input, lambda d, c: {"TOFF": c["TOFF"]}, lambda p: ([p["TOFF"]], 0), nonlinear=False))
-NLGAIN = element(ElementKind("NLGAIN", 4, _one_input, _table_params, _table_pack))
-NLTABLE = element(ElementKind("NLTABLE", 5, _one_input, _table_params, _table_pack))
+NLGAIN = element(ElementKind("NLGAIN", 4, _one_input, _table_params, _table_pack,
+                             describing=lambda p, a, b, u: df.nlgain_df(p["x"], p["y"], a, b)))
+NLTABLE = element(ElementKind("NLTABLE", 5, _one_input, _table_params, _table_pack,
+                              describing=lambda p, a, b, u: df.nltable_df(p["x"], p["y"], a, b)))
 SLIDER = element(ElementKind(
-    "SLIDER", 6, _one_input, _slider_params, lambda p: ([*p["K"], *p["F"]], len(p["K"])), stateful=True))
+    "SLIDER", 6, _one_input, _slider_params, lambda p: ([*p["K"], *p["F"]], len(p["K"])), stateful=True,
+    describing=lambda p, a, b, u: df.slider_df(p["K"], p["F"], a, b)))
 FREEPLAY = element(ElementKind(
-    "FREEPLAY", 7, _one_input, lambda d, c: {"K": c["K"], "GAP": c["GAP"]}, lambda p: ([p["K"], p["GAP"]], 0)))
+    "FREEPLAY", 7, _one_input, lambda d, c: {"K": c["K"], "GAP": c["GAP"]}, lambda p: ([p["K"], p["GAP"]], 0),
+    describing=lambda p, a, b, u: df.freeplay_df(p["K"], p["GAP"], a, b)))
 USERFUN = element(ElementKind(
     "USERFUN", 8, _one_input, lambda d, c: {"TARGET": c["TARGET"], "P": [g["P"] for g in c.groups()]},
-    _nothing))
+    _nothing, describing=_userfun_df))
 NLCUBIC = element(ElementKind(
-    "NLCUBIC", 9, _one_input, lambda d, c: {"K1": c["K1"], "K3": c["K3"]}, lambda p: ([p["K1"], p["K3"]], 0)))
+    "NLCUBIC", 9, _one_input, lambda d, c: {"K1": c["K1"], "K3": c["K3"]}, lambda p: ([p["K1"], p["K3"]], 0),
+    describing=lambda p, a, b, u: df.nlcubic_df(p["K1"], p["K3"], a, b)))
+
+DESCRIBED: tuple[str, ...] = tuple(n for n, k in KINDS.items() if k.nonlinear and k.describing is not None)
+"""The nonlinear element kinds with a describing function (the ones ``dynresp hb`` replaces)."""
 
 SIGNAL_CARDS: tuple[str, ...] = tuple(KINDS)
 """Every card that defines a signal, in the order the graph builder reads them."""

@@ -42,9 +42,10 @@ import numpy as np
 
 from ..errors import DeckError
 from ..nonlinear.describing import node_breakpoints, node_df
+from ..nonlinear.kinds import DESCRIBED
 from .flutter import flutter_analysis
 
-NONLINEAR = ("NLGAIN", "NLTABLE", "SLIDER", "FREEPLAY", "USERFUN")
+NONLINEAR = DESCRIBED   # the nonlinear element kinds, with their describing function in the registry
 LINEAR = ("SENSOR", "GAIN", "SUM", "SWITCH")
 
 
@@ -99,7 +100,7 @@ def quasi_linear_loop(model: Any) -> QuasiLinearLoop:
     sens_index = {s.name: i for i, s in enumerate(graph.sensors)}
     nl = [nd for nd in graph.nodes if nd.kind in NONLINEAR]
     if not nl:
-        raise DeckError("the loop has no nonlinear element (NLGAIN, NLTABLE, SLIDER, FREEPLAY or USERFUN): "
+        raise DeckError(f"the loop has no nonlinear element ({', '.join(NONLINEAR)}): "
                         "`dynresp hb` needs one (use `dynresp flutter` for a linear model)", file=_deck_path(model))
     inputs = {nd.inputs[0] for nd in nl}
     if len(inputs) > 1:
@@ -145,6 +146,33 @@ def quasi_linear_loop(model: Any) -> QuasiLinearLoop:
         bias = float(prog.static_in[k])
         users = {prog.names[kk]: obj for kk, obj in prog.users.items()}
     return QuasiLinearLoop(nl, signal, bias, tuple(mats[0]), [tuple(m) for m in mats[1:]], users)
+
+
+def element_input(model: Any) -> str | None:
+    """The input signal of the loop's nonlinear element(s) (upper-case name), None without one
+    (or with several different inputs: the first element's then)."""
+    nl = [nd for nd in model.graph.nodes if nd.kind in NONLINEAR] if model.graph is not None else []
+    return nl[0].inputs[0] if nl else None
+
+
+def input_amplitude(model: Any, result: Any) -> tuple[str | None, float]:
+    """The amplitude of the nonlinear element's input over a run's simulation zone after the forces
+    end: ``max |x(t)|`` for ``t_force <= t < zone_end`` (the signal is an increment over the static
+    state with a PRELOAD, so this is the A of ``x = B + A cos``), in the signal's units. The zone
+    is the whole simulation zone when the forces end after it. ``(signal, NaN)`` without a signal
+    or samples there; ``(None, NaN)`` without a nonlinear element."""
+    name = element_input(model)
+    if name is None or name not in result.signals:
+        return name, float("nan")
+    t = np.asarray(result.time)
+    t_force = max((f.t_end for f in model.forces), default=float(t[0]))
+    zone_end = float(result.zone_end)
+    if result.stop_index >= 0:
+        zone_end = min(zone_end, float(t[result.stop_index]))
+    sel = (t >= (t_force if t_force < zone_end else t[0])) & (t < zone_end)
+    if not sel.any():
+        return name, float("nan")
+    return name, float(np.max(np.abs(np.asarray(result.signals[name])[sel])))
 
 
 @dataclass

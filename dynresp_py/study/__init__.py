@@ -32,7 +32,7 @@ from .engine import (
     run_key,
 )
 from .spec import Point, StudySpec, load_study, spec_from_canonical
-from .store import read_runs, write_csv, write_plot, write_result
+from .store import hb_curves, point_amplitudes, read_runs, write_csv, write_plot, write_result
 from .worker import IOMRunner, RunRecord, clear_worker_cache
 
 __all__ = [
@@ -202,8 +202,10 @@ def run_study(study: str | os.PathLike[str] | StudySpec, *, runner: Any = None, 
 
     bar = _Progress(progress)
 
+    curves = hb_curves(spec) if spec.hb else None   # describing-function curves (hb: true)
+
     def checkpoint(results: dict[int, PointResult], final: bool) -> None:
-        write_result(out, spec, points, results, store, complete=final, shard=shard_text)
+        write_result(out, spec, points, results, store, complete=final, shard=shard_text, hb_curves=curves)
 
     engine = Engine(spec, runner, store, factory, capacity=capacity, progress=bar, checkpoint=checkpoint,
                     max_runs=max_runs)
@@ -217,7 +219,7 @@ def run_study(study: str | os.PathLike[str] | StudySpec, *, runner: Any = None, 
     if plot:
         csv_path, png_path = _companions(out)
         write_csv(csv_path, spec, points, results)
-        write_plot(png_path, spec, points, results)
+        write_plot(png_path, spec, points, results, point_amplitudes(points, results, store), curves)
     st = engine.stats
     log.info("%d point(s), %d run(s): %d computed, %d reused, %d failed, %.1f s; wrote %s",
              len(points), st.computed + st.reused, st.computed, st.reused, st.failed, st.wall, out)

@@ -24,7 +24,7 @@ from ..errors import DeckError
 STATUSES = ("decaying", "lco", "divergent", "undecided")
 """Every status a run can have (``dynresp run``'s ``status`` attribute)."""
 
-_TOP_KEYS = ("deck", "set", "series", "grid", "boundary", "jobs", "scheduler", "output")
+_TOP_KEYS = ("deck", "set", "series", "grid", "boundary", "jobs", "scheduler", "output", "hb")
 _SERIES_KEYS = ("name", "deck", "set")
 _BOUNDARY_KEYS = ("field", "low", "high", "tol", "unstable", "widen", "min", "max", "max_window")
 DEFAULT_MAX_WINDOW = 4.0
@@ -103,6 +103,7 @@ class StudySpec:
     output: str
     raw: dict[str, Any] = field(default_factory=dict)
     digests: dict[str, str] = field(default_factory=dict)  # series name -> source_digest of its deck
+    hb: bool = False  # draw each series' describing-function curve V(A) (needs boundary.field AERO.V)
 
     @property
     def directory(self) -> str:
@@ -392,8 +393,11 @@ def load_study(path: str | os.PathLike[str], output: str | None = None) -> Study
             raise ctx.error("output", f"expected a file name, got {o!r}")
         else:
             out = os.path.normpath(o if os.path.isabs(o) else os.path.join(base, o))
+    hb = doc.get("hb", False)
+    if not isinstance(hb, bool) or (hb and (boundary is None or boundary.field.upper() != "AERO.V")):
+        raise ctx.error("hb", f"expected true or false, and true only with a boundary on AERO.V, got {hb!r}")
     return StudySpec(os.path.abspath(path), series, grid, boundary, jobs,
-                     sched.strip() if isinstance(sched, str) else None, out, doc)
+                     sched.strip() if isinstance(sched, str) else None, out, doc, hb=hb)
 
 
 def spec_from_canonical(text: str, source: str, output: str) -> StudySpec:

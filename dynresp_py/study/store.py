@@ -4,12 +4,14 @@ Layout (P points, R runs, S steps):
 
 * ``/points/series``, ``/points/FIELD`` (each grid axis), ``/points/note`` (P,);
   with a boundary ``/points/boundary``, ``/points/stable``, ``/points/unstable``,
+  ``/points/amplitude`` (the element input's amplitude of the run at the stable end),
   without it ``/points/status``, ``/points/peak``; ``/points/index`` is the point's
   number in the whole study (a shard holds a subset).
 * ``/runs/series``, ``/runs/deck``, ``/runs/FIELD`` for every overridden field (NaN or
   ``""`` where a run does not override it), ``/runs/status``, ``/runs/classification``,
-  ``/runs/peak``, ``/runs/wall_time`` (s), ``/runs/error`` (R,), and for every SENSOR NAME of
-  any run ``/runs/envelope/NAME/amplitude`` (final envelope amplitude, the sensor's units),
+  ``/runs/peak``, ``/runs/wall_time`` (s), ``/runs/error``, ``/runs/amplitude`` (the amplitude of
+  the nonlinear element's input over the simulation zone after the forces end, its units) (R,),
+  and for every SENSOR NAME of any run ``/runs/envelope/NAME/amplitude`` (final envelope amplitude, the sensor's units),
   ``.../frequency`` (dominant, Hz) and ``.../sigma`` (envelope growth rate, 1/s) (NaN where a
   run has no such sensor or failed). A run re-made with a longer window (``undecided``) has
   the column ``WINDOW_SCALE`` (the factor). Rows are in the order
@@ -17,6 +19,8 @@ Layout (P points, R runs, S steps):
 * ``/steps/point``, ``/steps/step``, ``/steps/role``, ``/steps/value``, ``/steps/run``
   (row in ``/runs``), ``/steps/classification`` (S,): every run each point used, with
   the classification it was given.
+* with ``hb: true``: ``/hb/SERIES/amplitude``, ``velocity``, ``frequency`` (Hz), ``lco``, the
+  describing-function curve V(A) of each series (``dynresp hb``).
 * root attributes: ``study`` (the definition, JSON), ``study_file``, ``version``,
   ``complete``, ``shard`` (``"I/N"`` or ``""``).
 
@@ -84,9 +88,64 @@ def ordered_runs(points: list[Point], results: dict[int, PointResult], store: Ru
     return [store[k] for k in [*seen, *rest]]
 
 
+def point_amplitude(result: PointResult, store: RunStore) -> float:
+    """The amplitude of the element's input at a boundary point: that of the run at the stable
+    end of its bracket (the run closest to the boundary whose oscillation did not grow, so its
+    amplitude is the one the disturbance set, :attr:`RunRecord.amplitude`); NaN without one."""
+    for st in reversed(result.steps):
+        if st.classification == "stable" and st.value == result.stable and st.key in store:
+            return float(store[st.key].amplitude)
+    return math.nan
+
+
+def point_amplitudes(points: list[Point], results: dict[int, PointResult], store: RunStore) -> dict[int, float]:
+    """:func:`point_amplitude` of every point, by point index."""
+    return {p.index: point_amplitude(results[p.index], store) for p in points}
+
+
+def hb_curves(spec: StudySpec) -> dict[str, Any]:
+    """The describing-function curve V(A) of every series with a nonlinear element (``hb: true``):
+    ``dynresp hb`` on the series' deck with its overrides, over the boundary's airspeed range
+    (``low`` to ``high`` in steps of at most 2.5 % of ``high``) at its 40 default amplitudes.
+    A series without a nonlinear element (or whose map fails) is left out, with a log message."""
+    import logging
+
+    from ..deck.deck import load_deck
+    from ..model import build
+    from ..solvers.hb import hb_map
+
+    assert spec.boundary is not None
+    b = spec.boundary
+    lo, hi = (b.min if b.min is not None else b.low), (b.max if b.max is not None else b.high)
+    vs = np.linspace(lo, hi, max(9, int(math.ceil((hi - lo) / (0.025 * hi))) + 1))
+    out: dict[str, Any] = {}
+    for s in spec.series:
+        try:
+            model = build(load_deck(s.deck, overrides=dict(s.set)))
+            res = hb_map(model, None, vs)
+        except DeckError as e:
+            logging.getLogger("dynresp.study").info("hb: series %r left out: %s", s.name, e)
+            continue
+        out[s.name] = res
+    return out
+
+
+def _write_hb(h: h5py.File, hb_curves: dict[str, Any]) -> None:
+    """``/hb/SERIES/{amplitude,velocity,frequency}``: the describing-function curve of each series."""
+    g = h.create_group("hb")
+    for name, r in hb_curves.items():
+        sg = g.create_group(name.replace("/", "_") or "study")
+        sg.attrs["series"] = name
+        sg.attrs["element"], sg.attrs["signal"] = r.element, r.signal
+        for k in ("amplitude", "velocity", "frequency", "lco"):
+            _write(sg, k, np.asarray(getattr(r, k), dtype=np.float64))
+
+
 def write_result(path: str, spec: StudySpec, points: list[Point], results: dict[int, PointResult],
-                 store: RunStore, complete: bool, shard: str = "") -> None:
-    """Write the result file for ``points`` (all of the study, or one shard's) atomically."""
+                 store: RunStore, complete: bool, shard: str = "",
+                 hb_curves: dict[str, Any] | None = None) -> None:
+    """Write the result file for ``points`` (all of the study, or one shard's) atomically.
+    ``hb_curves`` (series name -> :class:`~dynresp_py.solvers.hb.HBResult`) adds ``/hb``."""
     runs = ordered_runs(points, results, store)
     row = {run_key(r.series, r.overrides): i for i, r in enumerate(runs)}
     with atomic_h5(path) as h:
@@ -110,6 +169,8 @@ def write_result(path: str, spec: StudySpec, points: list[Point], results: dict[
             for name in ("boundary", "stable", "unstable"):
                 _write(g, name, np.array([getattr(r, name) for r in res], dtype=np.float64))
             g["boundary"].attrs["field"] = spec.boundary.field
+            amp = point_amplitudes(points, results, store)
+            _write(g, "amplitude", np.array([amp[p.index] for p in points], dtype=np.float64))
         else:
             _write(g, "status", np.array([r.status for r in res], dtype=object))
             _write(g, "peak", np.array([r.peak for r in res], dtype=np.float64))
@@ -135,6 +196,7 @@ def write_result(path: str, spec: StudySpec, points: list[Point], results: dict[
         _write(g, "peak", np.array([r.peak for r in runs], dtype=np.float64))
         _write(g, "wall_time", np.array([r.wall for r in runs], dtype=np.float64))
         _write(g, "error", np.array([r.error for r in runs], dtype=object))
+        _write(g, "amplitude", np.array([r.amplitude for r in runs], dtype=np.float64))
         names: dict[str, None] = {}
         for r in runs:
             names.update(dict.fromkeys(r.sensors))
@@ -154,6 +216,8 @@ def write_result(path: str, spec: StudySpec, points: list[Point], results: dict[
         _write(g, "value", np.array([s.value for _, s in steps], dtype=np.float64))
         _write(g, "run", np.array([row.get(s.key, -1) for _, s in steps], dtype=np.int64))
         _write(g, "classification", np.array([s.classification for _, s in steps], dtype=object))
+        if hb_curves:
+            _write_hb(h, hb_curves)
 
 
 def _text(x: Any) -> str:
@@ -181,13 +245,14 @@ def _records(g: h5py.Group) -> list[RunRecord]:
     fcols = {k: col(k) for k in fields}
     env = {nm: {fig: sg[fig][()] for fig in SENSOR_FIGURES if fig in sg}
            for nm, sg in g["envelope"].items()} if "envelope" in g else {}
+    amp = g["amplitude"][()] if "amplitude" in g else np.full(n, math.nan)
     recs = []
     for i in range(n):
         ov = {k: fcols[k][i] for k in fields if fcols[k][i] is not None}
         sensors = {nm: {fig: float(v[i]) for fig, v in figs.items()} for nm, figs in env.items()
                    if not all(math.isnan(float(v[i])) for v in figs.values())}
         recs.append(RunRecord(series[i] or "", decks[i] or "", ov, status[i] or "", float(peak[i]),
-                              float(wall[i]), err[i] or "", sensors))
+                              float(wall[i]), err[i] or "", sensors, float(amp[i])))
     return recs
 
 
@@ -251,22 +316,66 @@ def _field_label(field: str) -> str:
     return f"{field} ({unit})" if unit else f"{field} (deck units)"
 
 
-def write_plot(path: str, spec: StudySpec, points: list[Point], results: dict[int, PointResult]) -> None:
+def write_plot(path: str, spec: StudySpec, points: list[Point], results: dict[int, PointResult],
+               amplitudes: dict[int, float] | None = None, hb_curves: dict[str, Any] | None = None) -> None:
     """The boundary (or the peak) against the first grid axis, one curve per series (figure 17 style).
 
     Further grid axes give one curve per series and value combination. Without a grid,
-    the values are shown per series.
+    the values are shown per series. With ``hb_curves`` (series name -> HBResult) and the points'
+    ``amplitudes`` (:func:`point_amplitudes`), a second panel draws each series' describing-function
+    curve V(A) with its bisection boundary placed on the amplitude axis.
     """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    two = bool(hb_curves) and spec.boundary is not None and amplitudes is not None
+    fig, axs = plt.subplots(1, 2 if two else 1, figsize=(12.0 if two else 6.4, 4.4), squeeze=False)
+    colors = _boundary_axes(axs[0, 0], spec, points, results)
+    if two:
+        _hb_axes(axs[0, 1], spec, points, results, amplitudes or {}, hb_curves or {}, colors)
+    fig.tight_layout()
+    tmp = path + ".tmp.png"
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    os.replace(tmp, path)
+
+
+def _hb_axes(ax: Any, spec: StudySpec, points: list[Point], results: dict[int, PointResult],
+             amplitudes: dict[int, float], hb_curves: dict[str, Any], colors: dict[str, str]) -> None:
+    """V(A) of each series (line) and its bisection boundary at the runs' input amplitudes
+    (markers with the bracket as error bars) on a log amplitude axis."""
+    assert spec.boundary is not None
+    for name, r in hb_curves.items():
+        c = colors.get(name)
+        ok = np.isfinite(r.velocity)
+        ln = ax.plot(r.amplitude[ok], r.velocity[ok], "-", color=c, label=f"{name or 'study'}: V(A)")
+        c = ln[0].get_color()
+        pts = [(amplitudes.get(p.index, math.nan), results[p.index]) for p in points if p.series.name == name]
+        pts = [(a, q) for a, q in pts if math.isfinite(a) and a > 0 and math.isfinite(q.boundary)]
+        if pts:
+            ys = np.array([q.boundary for _, q in pts])
+            err = np.vstack([ys - [q.stable for _, q in pts], [q.unstable for _, q in pts] - ys])
+            ax.errorbar([a for a, _ in pts], ys, yerr=err, fmt="o", mfc="none", capsize=3, color=c,
+                        label=f"{name or 'study'}: time marching")
+    ax.set_xscale("log")
+    sig = next(iter(hb_curves.values())).signal
+    ax.set_xlabel(f"amplitude of the element input {sig} over the simulation zone (its units)")
+    ax.set_ylabel(_field_label(spec.boundary.field))
+    ax.set_ylim(spec.boundary.low, spec.boundary.high)
+    ax.grid(True, alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    ax.set_title("describing function V(A) and the bisection boundary", fontsize=10)
+
+
+def _boundary_axes(ax: Any, spec: StudySpec, points: list[Point], results: dict[int, PointResult]) -> dict[str, str]:
+    """The figure-17 panel on ``ax``; returns the colour of each series' curve (by series name)."""
+    colors: dict[str, str] = {}
     ykey = "boundary" if spec.boundary is not None else "peak"
     ylabel = _field_label(spec.boundary.field) if spec.boundary is not None else \
         "peak of the first SENSOR (its units: rad or deck length)"
     axes = list(spec.grid)
-    fig, ax = plt.subplots(figsize=(6.4, 4.4))
     curves: dict[tuple[Any, ...], list[tuple[Any, float, float, float]]] = {}
     where: dict[tuple[Any, Any], str] = {}  # points without a boundary: ^ stable at high, v unstable at low
     for p in points:
@@ -294,6 +403,7 @@ def write_plot(path: str, spec: StudySpec, points: list[Point], results: dict[in
             eb = ax.errorbar(xs if numeric_x else list(map(str, xs)), ys, yerr=err, marker="o", capsize=3,
                              label=name)
             color = eb.lines[0].get_color()
+            colors.setdefault(label[0], color)
             for x, y, _a, _b in pts:
                 if not math.isfinite(y):  # no boundary: a marker at the axis edge it lies beyond
                     m = where.get((label, x), "x")
@@ -324,8 +434,4 @@ def write_plot(path: str, spec: StudySpec, points: list[Point], results: dict[in
             ax.legend(fontsize=8)
     title = "stability boundary" if spec.boundary is not None else "peak response"
     ax.set_title(f"{title}: {os.path.basename(spec.source)}", fontsize=10)
-    fig.tight_layout()
-    tmp = path + ".tmp.png"
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    os.replace(tmp, path)
+    return colors

@@ -48,7 +48,9 @@ class RunRecord:
     ``status`` is ``decaying``, ``lco``, ``divergent`` or ``undecided`` (``error`` when it
     failed, with the message in ``error``); ``peak`` is the largest magnitude of the first
     SENSOR over the window (NaN when there is none or the run failed); ``wall`` is seconds;
-    ``sensors`` maps every SENSOR name to its :data:`SENSOR_FIGURES`.
+    ``sensors`` maps every SENSOR name to its :data:`SENSOR_FIGURES`; ``amplitude`` is the
+    amplitude of the nonlinear element's input over the simulation zone after the forces end
+    (:func:`dynresp_py.solvers.hb.input_amplitude`, the input signal's units; NaN without one).
     """
 
     series: str
@@ -59,6 +61,7 @@ class RunRecord:
     wall: float
     error: str = ""
     sensors: dict[str, dict[str, float]] = field(default_factory=dict)
+    amplitude: float = math.nan
 
     @classmethod
     def failure(cls, series: str, deck: str, overrides: dict[str, Any], error: str,
@@ -104,7 +107,7 @@ def run_batch(runner: Any, items: list[tuple[str, str, str, dict[str, Any]]]) ->
             status, peak = (got.status, got.peak) if hasattr(got, "status") else got
             sensors = dict(getattr(got, "sensors", {}) or {})
             out.append(RunRecord(series, label, ov, str(status), float(peak), time.perf_counter() - t0,
-                                 sensors=sensors))
+                                 sensors=sensors, amplitude=float(getattr(got, "amplitude", math.nan))))
         except Exception as e:  # noqa: BLE001 - every failure is recorded, the study goes on
             out.append(RunRecord.failure(series, label, ov, _error_text(e), time.perf_counter() - t0))
     return out
@@ -167,10 +170,14 @@ class IOMRunner:
 
     def __call__(self, deck: str, overrides: dict[str, Any], cache: dict[str, Any]) -> RunOutcome:
         """One run: status, peak |first SENSOR| over the window (NaN without a sensor) and every
-        sensor's envelope figures. With :data:`WINDOW_KEY` the window is scaled (see there)."""
+        sensor's envelope figures, and the amplitude of the element's input over the simulation
+        zone after the forces end. With :data:`WINDOW_KEY` the window is scaled (see there)."""
         import numpy as np
 
         import dynresp_py as dr
+
+        from ..solvers.hb import input_amplitude
+        from ..solvers.iom import run_model
 
         ov = dict(overrides)
         scale = ov.pop(WINDOW_KEY, None)
@@ -178,7 +185,8 @@ class IOMRunner:
         if scale is not None:
             ov.update(scaled_window(d, float(scale)))
             d = dr.load_deck(deck, overrides=ov)
-        res = dr.run(d, cache=self._block_cache(cache))
+        model = dr.build_model(d)
+        res = run_model(model, cache=self._block_cache(cache))
         name = first_sensor(d)
         peak = math.nan
         if name is not None:
@@ -186,16 +194,18 @@ class IOMRunner:
             if sig is not None and len(sig):
                 peak = float(np.max(np.abs(np.asarray(sig))))
         sensors = {k: {f: float(e.get(f, math.nan)) for f in SENSOR_FIGURES} for k, e in res.envelope.items()}
-        return RunOutcome(str(res.status), peak, sensors)
+        return RunOutcome(str(res.status), peak, sensors, input_amplitude(model, res)[1])
 
 
 @dataclass
 class RunOutcome:
-    """What :class:`IOMRunner` returns: the status, the peak and the per-sensor figures."""
+    """What :class:`IOMRunner` returns: the status, the peak, the per-sensor figures and the
+    amplitude of the element's input (see :class:`RunRecord`)."""
 
     status: str
     peak: float
     sensors: dict[str, dict[str, float]]
+    amplitude: float = math.nan
 
 
 def scaled_window(deck: Any, scale: float) -> dict[str, float]:
