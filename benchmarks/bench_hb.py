@@ -3,7 +3,8 @@
 
 The V(A) map of decks/missile_fin/fin_softening.dat (18 modes, strip aerodynamics) at the
 default 40 amplitudes over the study's airspeed range (80 to 160, every 5), by continuation
-(one p-k sweep, then Newton from amplitude to amplitude) and, with ``--pk``, by a full p-k
+(one p-k solution over 9 of the airspeeds refined by Newton, then Newton from amplitude
+to amplitude) and, with ``--pk``, by a full p-k
 sweep at every amplitude. Against it, one time-march run of the same deck (``dynresp run``)
 times the runs a bisection sweep of the series needs (decks/missile_fin/study.yaml: 11 grid
 points, bracket 80..160 to 0.5, ~10 runs each). Wall (and CPU) seconds and the ratio, measured here.
@@ -50,12 +51,15 @@ def main() -> None:
               f"max relative difference in V {dev:.2e}")
     run_deck = load_deck(DECK, overrides={"AERO.V": 120.0})
     run_model(build(run_deck))                      # compile and cache once, then time
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     run_model(build(run_deck))
-    t_run = time.perf_counter() - t0
+    t_run, c_run = time.perf_counter() - t0, time.process_time() - c0
     runs = 11 * (2 + math.ceil(math.log2((160.0 - 80.0) / 0.5)))
-    print(f"one time-march run: {t_run:.2f} s; a bisection sweep of the series ~{runs} runs = {runs * t_run:.0f} s")
-    print(f"ratio sweep / hb map: {runs * t_run / t_hb:.0f}; goal hb map < 5 s: {'met' if t_hb < 5 else 'NOT met'}")
+    print(f"one time-march run: {t_run:.2f} s (CPU {c_run:.2f} s); a bisection sweep of the series ~{runs} runs "
+          f"= {runs * t_run:.0f} s (CPU {runs * c_run:.0f} s)")
+    print(f"ratio sweep / hb map: {runs * t_run / t_hb:.0f} wall, {runs * c_run / c_hb:.0f} CPU; "
+          f"goal hb map < 5 s: {'met' if t_hb < 5 else 'NOT met'} (wall), {'met' if c_hb < 5 else 'NOT met'} (CPU; "
+          "the wall time counts waiting for a busy machine)")
 
 
 if __name__ == "__main__":

@@ -219,3 +219,44 @@ def test_userfun_deck_equals_slider_deck(tmp_path) -> None:
     r = CliRunner().invoke(hb_cmd, [src, "--velocities", "30:100:36", "-o", str(tmp_path / "u.h5")])
     assert r.exit_code == 2, r.output
     assert "--amplitudes" in r.output and "USERFUN" in r.output
+
+
+# ------------------------------------------------------------ beside the time-marching sweep
+
+
+def _study(tmp_path, series: str, scale: float) -> str:
+    """A one-point bisection study of a section deck (copied with its includes), with hb: true."""
+    import shutil
+
+    for f in os.listdir(SECTION):
+        if f.endswith((".dat", ".inc", ".h5")) and not f.endswith(".ref.h5"):
+            shutil.copy(os.path.join(SECTION, f), tmp_path / f)
+    body = (f"deck: {series}\ngrid:\n  DFORCE.1.SCALE: [{scale}]\nboundary:\n  field: AERO.V\n"
+            "  low: 40.0\n  high: 75.0\n  tol: 0.5\n  unstable: [divergent]\njobs: 1\nhb: true\noutput: s.h5\n")
+    p = tmp_path / "s.yaml"
+    p.write_text(body)
+    return str(p)
+
+
+@pytest.mark.parametrize(("deck", "scale"), [("section_softening.dat", 250.0), ("section_hysteresis.dat", 250.0)])
+def test_sweep_boundary_on_the_hb_curve(tmp_path, deck: str, scale: float) -> None:
+    """The time-marching boundary (a bisection to 0.5 m/s, its own runs), placed at the amplitude of
+    the element input the stable-end run measured (/points/amplitude), lies on the describing-
+    function curve V(A) within 5 % in speed. The 5 % is the method's: V(A) assumes a steady
+    single-harmonic cycle, while the marched response after a pulse carries higher harmonics
+    and its amplitude drifts over the zone (a near-neutral run, not a steady one); the bracket
+    adds 0.5 m/s (< 1 %). The study file holds /runs/amplitude and the curve /hb/SERIES."""
+    from dynresp_py.study import run_study
+
+    out = run_study(_study(tmp_path, deck, scale), progress=False)
+    with h5py.File(out.output) as h:
+        a = float(h["points/amplitude"][0])
+        vb = float(h["points/boundary"][0])
+        assert h["runs/amplitude"].shape == h["runs/status"].shape
+        g = h["hb"][next(iter(h["hb"]))]
+        A, V = g["amplitude"][()], g["velocity"][()]
+    assert np.isfinite(a) and np.isfinite(vb)
+    ok = np.isfinite(V)
+    assert A[ok][0] < a < A[ok][-1], (a, A[ok][[0, -1]])
+    v_hb = float(np.interp(np.log(a), np.log(A[ok]), V[ok]))
+    assert abs(v_hb - vb) <= 0.05 * vb, (a, v_hb, vb)

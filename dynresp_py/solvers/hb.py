@@ -157,9 +157,11 @@ def element_input(model: Any) -> str | None:
 
 def input_amplitude(model: Any, result: Any) -> tuple[str | None, float]:
     """The amplitude of the nonlinear element's input over a run's simulation zone after the forces
-    end: ``max |x(t)|`` for ``t_force <= t < zone_end`` (the signal is an increment over the static
-    state with a PRELOAD, so this is the A of ``x = B + A cos``), in the signal's units. The zone
-    is the whole simulation zone when the forces end after it. ``(signal, NaN)`` without a signal
+    end: half its peak-to-peak, ``(max x - min x) / 2`` for ``t_force <= t < zone_end``, in the
+    signal's units: the A of ``x = c + A cos`` for a steady cycle about any centre ``c``. (A
+    hysteretic element leaves the oscillation centred off the static state, where the pulse
+    pushed the slips; ``max |x|`` would add that shift to A.) The zone is the whole simulation
+    zone when the forces end after it. ``(signal, NaN)`` without a signal
     or samples there; ``(None, NaN)`` without a nonlinear element."""
     name = element_input(model)
     if name is None or name not in result.signals:
@@ -172,7 +174,8 @@ def input_amplitude(model: Any, result: Any) -> tuple[str | None, float]:
     sel = (t >= (t_force if t_force < zone_end else t[0])) & (t < zone_end)
     if not sel.any():
         return name, float("nan")
-    return name, float(np.max(np.abs(np.asarray(result.signals[name])[sel])))
+    x = np.asarray(result.signals[name])[sel]
+    return name, 0.5 * float(np.max(x) - np.min(x))
 
 
 @dataclass
@@ -266,6 +269,34 @@ def _lowest_crossing(mats: tuple[np.ndarray, np.ndarray, np.ndarray], model: Any
     return np.nan, np.nan
 
 
+COARSE_VELOCITIES = 9
+"""How many of the airspeeds the continuation's starting p-k solution uses (see :func:`_coarse_crossing`)."""
+
+
+def coarse_velocities(Vs: np.ndarray, count: int = COARSE_VELOCITIES) -> np.ndarray:
+    """Every k-th of the sorted airspeeds ``Vs`` (first and last kept), at most about ``count``."""
+    step = max(1, int(np.ceil((len(Vs) - 1) / (count - 1))))
+    idx = sorted(set(range(0, len(Vs), step)) | {len(Vs) - 1})
+    return Vs[idx]
+
+
+def _coarse_crossing(mats: tuple[np.ndarray, np.ndarray, np.ndarray], model: Any, Vs: np.ndarray,
+                     eps: float | None, warnings: list[str], A: float) -> tuple[float, float]:
+    """The start of a continuation, cheaply: the p-k solution over :func:`coarse_velocities` of
+    ``Vs``, its lowest crossing refined by :func:`_newton_crossing` (the exact zero-damping point;
+    no sweep over the fine list). NaNs when the coarse list has no crossing or Newton fails (the
+    caller then solves p-k over all of ``Vs``). A root whose damping rises above zero and falls
+    back between two coarse airspeeds is missed; the full list (``method="pk"``) sees it when
+    the fine airspeeds straddle it."""
+    vc = coarse_velocities(Vs)
+    if len(vc) >= len(Vs):
+        return np.nan, np.nan
+    v0, f0 = _lowest_crossing(mats, model, vc, eps, [], A)
+    if not np.isfinite(v0):
+        return np.nan, np.nan
+    return _newton_crossing(mats, model, v0, f0, (Vs[0], Vs[-1]))
+
+
 def _newton_crossing(mats: tuple[np.ndarray, np.ndarray, np.ndarray], model: Any, V0: float, f0: float,
                      vrange: tuple[float, float], tol: float = 1e-10, max_iter: int = 30) -> tuple[float, float]:
     """The zero-damping root near (V0, f0): (V, omega) with ``E(omega, V) = -omega^2 GM + i omega GC
@@ -312,8 +343,10 @@ def hb_map(model: Any, amplitudes: Sequence[float] | np.ndarray | None, velociti
     REFC; ``eps`` the flutter solver's relative tolerance on the reduced frequency).
 
     ``method="pk"`` solves the p-k flutter problem over all velocities at every amplitude.
-    ``"continuation"`` (default) does so at the first amplitude and wherever the previous one
-    has no crossing; between, it follows the crossing (V, omega) from one amplitude to the next
+    ``"continuation"`` (default) starts at the first amplitude (and wherever the previous one
+    has no crossing) from the p-k solution over a coarse subset of the velocities (about
+    :data:`COARSE_VELOCITIES`), refined by Newton (the full list when that finds nothing); between,
+    it follows the crossing (V, omega) from one amplitude to the next
     by Newton's method on the p-k equation at zero damping (the same point, found without the
     sweep), falling back to the full p-k solution when Newton does not converge. A crossing of
     another root that becomes the lowest between two amplitudes of a branch is seen only by "pk".
@@ -343,6 +376,10 @@ def hb_map(model: Any, amplitudes: Sequence[float] | np.ndarray | None, velociti
             mats = (mats[0].real, mats[1].real, mats[2].real)
         if method == "continuation" and i > 0 and np.isfinite(V[i - 1]):
             V[i], f[i] = _newton_crossing(mats, model, V[i - 1], f[i - 1], (Vs[0], Vs[-1]))
+            if np.isfinite(V[i]):
+                continue
+        if method == "continuation":
+            V[i], f[i] = _coarse_crossing(mats, model, Vs, eps, warnings, A[i])
             if np.isfinite(V[i]):
                 continue
         V[i], f[i] = _lowest_crossing(mats, model, Vs, eps, warnings, A[i])
