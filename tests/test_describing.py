@@ -203,8 +203,7 @@ def test_nlcubic_against_projection(amp: float, bias: float) -> None:
 def test_registry_dispatch() -> None:
     """Every nonlinear element kind of the registry carries its describing function, and node_df
     goes through it (SLIDER and FREEPLAY against the functions themselves: the wiring)."""
-    from dynresp_py.nonlinear.describing import node_df
-    from dynresp_py.nonlinear.kinds import DESCRIBED, KINDS
+    from dynresp_py.nonlinear.kinds import DESCRIBED, KINDS, node_df
 
     assert set(DESCRIBED) == {n for n, k in KINDS.items() if k.nonlinear}
     assert KINDS["GAIN"].describing is not None

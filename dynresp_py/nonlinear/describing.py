@@ -179,16 +179,3 @@ def node_breakpoints(kind: str, params: dict[str, Any], bias: float = 0.0) -> np
     else:
         b = np.zeros(0)
     return np.unique(b[b > 0])
-
-
-def node_df(kind: str, params: dict[str, Any], amplitude: Any, bias: float = 0.0,
-            user: Any = None) -> np.ndarray:
-    """The describing function of one signal-graph node (``Node.kind``, ``Node.params``): the
-    ``describing`` slot of its :class:`~dynresp_py.nonlinear.kinds.ElementKind` (one array of
-    complex N over ``amplitude``). ``user`` is the USERFUN element object (None otherwise)."""
-    from .kinds import KINDS
-
-    k = KINDS.get(kind)
-    if k is None or k.describing is None or not k.nonlinear:
-        raise ValueError(f"{kind} is not a nonlinear element with a describing function")
-    return k.describing(params, amplitude, bias, user)

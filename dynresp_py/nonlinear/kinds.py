@@ -163,5 +163,15 @@ NLCUBIC = element(ElementKind(
 DESCRIBED: tuple[str, ...] = tuple(n for n, k in KINDS.items() if k.nonlinear and k.describing is not None)
 """The nonlinear element kinds with a describing function (the ones ``dynresp hb`` replaces)."""
 
+def node_df(kind: str, params: Params, amplitude: Any, bias: float = 0.0, user: Any = None) -> np.ndarray:
+    """The describing function of one signal-graph node (``Node.kind``, ``Node.params``): the
+    ``describing`` slot of its :class:`ElementKind` (complex N over ``amplitude``, input units;
+    ``bias`` the static input, ``user`` the USERFUN element object, None otherwise)."""
+    k = KINDS.get(kind)
+    if k is None or k.describing is None or not k.nonlinear:
+        raise ValueError(f"{kind} is not a nonlinear element with a describing function")
+    return k.describing(params, amplitude, bias, user)
+
+
 SIGNAL_CARDS: tuple[str, ...] = tuple(KINDS)
 """Every card that defines a signal, in the order the graph builder reads them."""

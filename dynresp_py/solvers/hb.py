@@ -41,8 +41,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import DeckError
-from ..nonlinear.describing import node_breakpoints, node_df
-from ..nonlinear.kinds import DESCRIBED
+from ..nonlinear.describing import node_breakpoints
+from ..nonlinear.kinds import DESCRIBED, node_df
 from .flutter import flutter_analysis
 
 NONLINEAR = DESCRIBED   # the nonlinear element kinds, with their describing function in the registry
