@@ -260,3 +260,16 @@ def test_sweep_boundary_on_the_hb_curve(tmp_path, deck: str, scale: float) -> No
     assert A[ok][0] < a < A[ok][-1], (a, A[ok][[0, -1]])
     v_hb = float(np.interp(np.log(a), np.log(A[ok]), V[ok]))
     assert abs(v_hb - vb) <= 0.05 * vb, (a, v_hb, vb)
+
+
+@pytest.mark.parametrize(("extra", "boundary"), [("hb: yes-please\n", True), ("hb: true\n", False)])
+def test_study_hb_key_is_checked(tmp_path, extra: str, boundary: bool) -> None:
+    """``hb`` must be true or false, and true only with a boundary on AERO.V: a DeckError naming the key."""
+    from dynresp_py.errors import DeckError
+    from dynresp_py.study import load_study
+
+    p = tmp_path / "s.yaml"
+    b = "boundary:\n  field: AERO.V\n  low: 40.0\n  high: 75.0\n  tol: 0.5\n" if boundary else ""
+    p.write_text(f"deck: {os.path.join(SECTION, 'section_softening.dat')}\n{b}{extra}")
+    with pytest.raises(DeckError, match="hb"):
+        load_study(str(p))
