@@ -34,7 +34,7 @@ from .engine import (
     run_key,
 )
 from .spec import Point, StudySpec, load_study, spec_from_canonical
-from .store import read_runs, write_csv, write_plot, write_result
+from .store import hb_curves, point_amplitudes, read_runs, write_csv, write_plot, write_result
 from .worker import IOMRunner, RunRecord, clear_worker_cache
 
 __all__ = [
@@ -191,10 +191,13 @@ def _executor(spec: StudySpec, jobs: int | None, scheduler: str | None) -> tuple
     return factory, capacity, client
 
 
-def _write_companions(out: str, spec: StudySpec, points: list[Point], results: dict[int, PointResult]) -> None:
+def _write_companions(out: str, spec: StudySpec, points: list[Point], results: dict[int, PointResult],
+                      amplitudes: Any = None, curves: Any = None) -> None:
+    """The study's csv and figure beside its HDF5 file (the figure with the element-input amplitude of
+    each boundary point and the describing-function curves when the study asked for them)."""
     csv_path, png_path = _companions(out)
     write_csv(csv_path, spec, points, results)
-    write_plot(png_path, spec, points, results)
+    write_plot(png_path, spec, points, results, amplitudes, curves)
 
 
 def run_study(study: str | os.PathLike[str] | StudySpec, *, runner: Any = None, jobs: int | None = None,
@@ -226,8 +229,10 @@ def run_study(study: str | os.PathLike[str] | StudySpec, *, runner: Any = None, 
     factory, capacity, client = _executor(spec, jobs, scheduler)
     bar = _Progress(progress)
 
+    curves = hb_curves(spec) if spec.hb else None   # describing-function curves (hb: true)
+
     def checkpoint(results: dict[int, PointResult], final: bool) -> None:
-        write_result(out, spec, points, results, store, complete=final, shard=shard_text)
+        write_result(out, spec, points, results, store, complete=final, shard=shard_text, hb_curves=curves)
 
     engine = Engine(spec, runner, store, factory, capacity=capacity, progress=bar, checkpoint=checkpoint,
                     max_runs=max_runs)
@@ -239,7 +244,7 @@ def run_study(study: str | os.PathLike[str] | StudySpec, *, runner: Any = None, 
             client.close()
     complete = all(r.complete for r in results.values())
     if plot:
-        _write_companions(out, spec, points, results)
+        _write_companions(out, spec, points, results, point_amplitudes(points, results, store), curves)
     st = engine.stats
     log.info("%d point(s), %d run(s): %d computed, %d reused, %d failed, %.1f s; wrote %s",
              len(points), st.computed + st.reused, st.computed, st.reused, st.failed, st.wall, out)
