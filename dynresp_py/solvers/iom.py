@@ -21,7 +21,7 @@ import hashlib
 import math
 import time as _time
 from collections import OrderedDict
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.fft as sfft
@@ -54,6 +54,7 @@ class LinearBlock:
     k_needed: float
     aero_warnings: list[str]
     core: dict | None = None  # the core-stability verdict (depends only on what the block depends on)
+    spectra: dict = field(default_factory=dict)  # the march's FFTs of h per convolution length (march.py)
 
     def sensor_displacements(self, x: np.ndarray) -> np.ndarray:
         """The sensors' displacement spectra (nf, ns) of modal spectra x (nf, n)."""
@@ -389,25 +390,38 @@ def run_model(model: Model, cache: LinearBlockCache | None = None, check_core: b
     """The nonlinear time response of ``model`` by the IOM. Raises NumericalCheckError when a check fails.
 
     ``check_core=False`` runs even when the linear core is unstable at the run's airspeed (the
-    result is then not to be trusted).
+    result is then not to be trusted). The steps: the linear block (cached), its checks, the
+    response to the external forces, the march, the final frequency-domain rebuild, the verdict.
     """
     if model.window is None:
         raise DeckError("a run needs a TIMEF card (the time window)", file=model.deck.path)
     t_start = _time.perf_counter()
     w = model.window
-    N, time = w.n, w.time
     lb = cache.get(model) if cache is not None else solve_linear_block(model)
-    g = model.graph
-    warnings = list(model.warnings) + list(lb.aero_warnings)
+    core = _checked_core(model, lb, check_core)
+    xl, yl_w, yl = _external_response(model, lb)
+    prog, u, sigs, stats, divlim = _march_model(model, lb, yl)
+    xi, y_reb = _rebuild(lb, xl, yl_w, u, w.n)
+    return _assemble(model, lb, prog, sigs, stats, core, xi, y_reb, divlim, t_start)
+
+
+def _checked_core(model: Model, lb: LinearBlock, check_core: bool) -> dict:
+    """The checks of the linear block: finite impulse responses and a stable core (cached on ``lb``)."""
     if not np.all(np.isfinite(lb.h)):
         raise NumericalCheckError("the loop's impulse responses hold NaN or Inf (check the Q table and the "
                                   "structure)", check="nonfinite")
     if lb.core is None:
         lb.core = diagnostics.core_stability(model, lb)
-    core = lb.core
-    if check_core and core["unstable"]:
-        raise NumericalCheckError(core["message"], check="unstable_core")
-    # response to the external forces
+    if check_core and lb.core["unstable"]:
+        raise NumericalCheckError(lb.core["message"], check="unstable_core")
+    return lb.core
+
+
+def _external_response(model: Model, lb: LinearBlock) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The modal spectra of the response to the external forces and gusts ``xl`` (nf, n), the
+    sensors' spectra ``yl_w`` (nf, ns, with the VELO / ACCE factors) and their displacement
+    signals ``yl`` (N, ns) for the march (which works on displacements)."""
+    N = model.window.n
     xl = np.zeros((lb.omega.size, model.n), dtype=complex)
     for f in model.forces:
         d = lb.force_dofs.index(f.dof)
@@ -416,9 +430,18 @@ def run_model(model: Model, cache: LinearBlockCache | None = None, check_core: b
         from .gust import gust_response
 
         xl += gust_response(model, lb.omega)
-    yl_disp_w = lb.sensor_displacements(xl)  # the march works on displacements
+    yl_disp_w = lb.sensor_displacements(xl)
     yl_w = yl_disp_w * derivative_factors(lb.omega, lb.orders) if lb.orders.any() else yl_disp_w
     yl = sfft.irfft(yl_disp_w, n=N, axis=0)
+    return xl, yl_w, yl
+
+
+def _march_model(model: Model, lb: LinearBlock, yl: np.ndarray) -> tuple:
+    """Step 4: the nonlinear block compiled and marched with the linear block's impulse responses.
+    Returns the program, the actuator inputs u (N, na), every signal (N, S), the march statistics
+    and the early-stop limit (TIMEF DIVLIM)."""
+    g, w = model.graph, model.window
+    time = w.time
     prog = compile_graph(g)
     reset_users(prog)
     apply_preloads(prog, g, w.t0)
@@ -426,22 +449,58 @@ def run_model(model: Model, cache: LinearBlockCache | None = None, check_core: b
     t_force = max((f.t_end for f in model.forces), default=time[0])
     forced_end = int(np.searchsorted(time, t_force, side="right"))
     if g.actuators:
-        u, sigs, stats = march(yl, lb.h, prog, time, orders=lb.orders, divlim=divlim, forced_end=forced_end)
+        u, sigs, stats = march(yl, lb.h, prog, time, orders=lb.orders, divlim=divlim, forced_end=forced_end,
+                               spectra=lb.spectra, progress=_progress_wanted(w.n))
     else:  # no loop (a deck with signals must have an ACTUATOR: build_graph checks it)
-        u = np.zeros((N, 0))
-        sigs = np.zeros((N, len(prog.names)))
+        u = np.zeros((w.n, 0))
+        sigs = np.zeros((w.n, len(prog.names)))
         stats = {"max_iterations": 0, "unconverged_steps": 0, "stop_index": -1}
-    stop = int(stats.get("stop_index", -1))
     if not np.all(np.isfinite(sigs)):
         bad = int(np.nonzero(~np.all(np.isfinite(sigs), axis=1))[0][0])
         raise NumericalCheckError(f"the march produced NaN or Inf at t = {time[bad]:.6g} s (the response grew "
                                   "without bound): shorten the simulation zone or check the elements",
                                   check="nonfinite")
-    # step 5: the final response in the frequency domain
+    return prog, u, sigs, stats, divlim
+
+
+PROGRESS_STEPS = 2**18
+"""Runs of at least this many steps show a progress bar of the march (a few seconds and more)."""
+
+
+def _progress_wanted(n_steps: int) -> bool:
+    """A progress bar (stderr) for a long run when the ``dynresp`` logger prints INFO (the command
+    line without ``--quiet``; not in library use or tests, where that logger is quiet)."""
+    import logging
+
+    return n_steps >= PROGRESS_STEPS and logging.getLogger("dynresp").isEnabledFor(logging.INFO)
+
+
+def _rebuild(lb: LinearBlock, xl: np.ndarray, yl_w: np.ndarray, u: np.ndarray,
+             N: int) -> tuple[np.ndarray, np.ndarray]:
+    """Step 5: the final response in the frequency domain, ``X = xl + A^-1 B U`` and the sensors'
+    ``Y = yl + Y_LU U``, back to time by one inverse FFT over all their columns: ``xi`` (N, n) and
+    ``y_reb`` (N, ns). ``xl`` is overwritten (it becomes X)."""
+    n, ns = xl.shape[1], yl_w.shape[1]
     U = sfft.rfft(u, axis=0)
-    X = xl + np.einsum("fna,fa->fn", lb.xb, U)
-    xi = sfft.irfft(X, n=N, axis=0)
-    y_reb = sfft.irfft(yl_w + np.einsum("fsa,fa->fs", lb.ylu, U), n=N, axis=0)
+    Z = np.empty((xl.shape[0], n + ns), dtype=complex)
+    Z[:, :n] = xl
+    Z[:, n:] = yl_w
+    for a in range(U.shape[1]):  # one (nf, n) temporary at a time (memory of long runs)
+        Z[:, :n] += lb.xb[:, :, a] * U[:, a, None]
+        Z[:, n:] += lb.ylu[:, :, a] * U[:, a, None]
+    del xl
+    z = sfft.irfft(Z, n=N, axis=0)
+    del Z
+    return z[:, :n], z[:, n:]
+
+
+def _assemble(model: Model, lb: LinearBlock, prog: object, sigs: np.ndarray, stats: dict, core: dict,
+              xi: np.ndarray, y_reb: np.ndarray, divlim: float | None, t_start: float) -> Result:
+    """The run's result: signals, OUTGRID and LOADOUT channels, loops, diagnostics and the verdict."""
+    g, w = model.graph, model.window
+    time = w.time
+    warnings = list(model.warnings) + list(lb.aero_warnings)
+    stop = int(stats.get("stop_index", -1))
     signals = {name: sigs[:, k].copy() for k, name in enumerate(prog.names)}
     outputs = {f"{gid}_{c}": xi @ model.structure.phi[(gid, c)] for gid, c in model.outgrids}
     outputs.update({name: xi @ coef for name, coef in model.loads})  # LOADOUT
@@ -461,10 +520,8 @@ def run_model(model: Model, cache: LinearBlockCache | None = None, check_core: b
                      f"forced part (TIMEF DIVLIM); " + reasoning)
         warnings.append(f"the march stopped at t = {stop_time:.6g} s (the response diverged); the samples "
                         "from there on are 0 (diagnostics stop_index)")
-    diag["status_reasoning"] = reasoning
-    diag["stop_index"] = stop
-    diag["stop_time"] = stop_time
-    diag["wall_time"] = _time.perf_counter() - t_start
+    diag.update(status_reasoning=reasoning, stop_index=stop, stop_time=stop_time,
+                wall_time=_time.perf_counter() - t_start)
     static = {}
     if prog.static_values is not None:
         static = {n: float(v) for n, v in zip(prog.names, prog.static_values, strict=True)}

@@ -161,7 +161,8 @@ def _python_leaf(prog: Program) -> Callable[..., None]:
 def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: float = 1e-11,
           maxit: int = 25, leaf: int = LEAF,
           orders: np.ndarray | None = None, divlim: float | None = None,
-          forced_end: int = 0) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
+          forced_end: int = 0, spectra: dict | None = None,
+          progress: bool = False) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
     """March the loop over the window.
 
     ``yl`` (N, ns): the sensors' displacement response to the external forces; ``h`` (N, ns, na):
@@ -198,7 +199,8 @@ def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: f
     top = leaf
     while top < N:
         top *= 2
-    cache: dict[int, np.ndarray] = {}
+    cache: dict[int, np.ndarray] = {} if spectra is None else spectra
+    bar = _progress_bar(N) if progress else None
     state = {"stop": -1, "limit": None}
 
     def check(lo: int, hi: int) -> None:
@@ -226,6 +228,8 @@ def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: f
         if hi - lo <= leaf:
             leaf_fn(lo, min(hi, N))
             check(lo, min(hi, N))
+            if bar is not None:
+                bar.update(min(hi, N) - lo)
             return
         mid = (lo + hi) // 2
         solve(lo, mid)
@@ -241,9 +245,23 @@ def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: f
             hist[mid:end] += C[mid - lo:end - lo]
         solve(mid, hi)
 
-    solve(0, top)
+    try:
+        solve(0, top)
+    finally:
+        if bar is not None:
+            bar.close()
     stop = int(state["stop"])
     if stop >= 0:
         u[stop:] = 0.0
         sigs[stop:] = 0.0
     return u, sigs, {"max_iterations": int(stats[0]), "unconverged_steps": int(stats[1]), "stop_index": stop}
+
+
+def _progress_bar(n_steps: int) -> object:
+    """A tqdm bar of the march's steps on stderr."""
+    import sys
+
+    from tqdm import tqdm
+
+    return tqdm(total=n_steps, desc="march", unit="step", unit_scale=True, file=sys.stderr, leave=False,
+                mininterval=0.5)
