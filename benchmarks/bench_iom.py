@@ -4,12 +4,13 @@
    LSODA on the exact state-space model of the same section (two Jones lag states, rtol 1e-8,
    1 ms output step) -- goal: at least 20x faster. Runs are interleaved and the best of
    several repeats is taken for both, so a load on the shared machine hits both alike.
-2. The growth of the run time from 2^13 to 2^17 steps (least-squares exponent of time vs N;
-   goal <= 1.3: the march is not a naive O(N^2) loop).
-3. Peak memory of a 50-mode, 2^18-step run (goal < 1 GiB), measured in a child process
-   (``ru_maxrss``) so the parent's arrays do not count.
+   (goal of issue 14: >= 40x).
+2. The growth of the run time from 2^13 to 2^20 steps (least-squares exponent of time vs N;
+   goal near 1.0; the march's divide and conquer is N log^2 N, the FFTs N log N).
+3. Peak memory of a 50-mode, 2^20-step run and its save (goal < 2 GiB), measured in a child
+   process (``ru_maxrss``) so the parent's arrays do not count.
 
-Run:  python benchmarks/bench_iom.py           (about a minute)
+Run:  python benchmarks/bench_iom.py           (a few minutes)
 """
 
 from __future__ import annotations
@@ -67,20 +68,20 @@ def bench_vs_lsoda(repeats: int = 5) -> None:
         t_iom = min(t_iom, best_of(lambda: dr.run(deck), 1))
         t_ls = min(t_ls, best_of(lsoda, 1))
     print(f"[1] softening section, {n_steps} steps: dynresp_py.run {t_iom * 1e3:.1f} ms, "
-          f"LSODA {t_ls * 1e3:.1f} ms  ->  {t_ls / t_iom:.1f}x faster (goal >= 20x)")
+          f"LSODA {t_ls * 1e3:.1f} ms  ->  {t_ls / t_iom:.1f}x faster (goal >= 40x)")
 
 
 def bench_growth(repeats: int = 3) -> None:
     ns, ts = [], []
-    for p in range(13, 18):
+    for p in range(13, 21):
         n = 2**p
         deck = dr.load_deck(SOFT, {"TIMEF.1.TWF": n * 1e-3, "SWITCH.SW.TOFF": (n - 1000) * 1e-3})
         dr.run(deck)
-        ts.append(best_of(lambda deck=deck: dr.run(deck), repeats))
+        ts.append(best_of(lambda deck=deck: dr.run(deck), repeats if p < 18 else 1))
         ns.append(n)
     slope = np.polyfit(np.log(ns), np.log(ts), 1)[0]
     rows = ", ".join(f"2^{int(np.log2(n))}: {t * 1e3:.0f} ms" for n, t in zip(ns, ts, strict=True))
-    print(f"[2] run time vs steps: {rows}  ->  exponent {slope:.2f} (goal <= 1.3)")
+    print(f"[2] run time vs steps: {rows}  ->  exponent {slope:.2f} (goal near 1.0)")
 
 
 MEM_CHILD = r"""
@@ -94,7 +95,7 @@ lines = [f"MODE,{{i+1}},{{f[i]:.6g}},1.0,0.02" for i in range(n)]
 def row(g, c, v):
     return f"PHI,{{g}},{{c}}," + ",".join(f"{{x:.6g}}" for x in v)
 lines += [row(1, 5, rng.normal(size=n)), row(1, 3, rng.normal(size=n))]
-N = 2**18
+N = 2**20
 lines += [f"TIMEF,1,0.0,{{N * 1e-3}},0.001", "DFORCE,1,1,3,1.0,OMCOS,0.0,0.05",
           "SENSOR,TH,1,5", "GAIN,SP,TH,-5.0", "SWITCH,SW,SP,{{0}}".format(N * 1e-3 - 10.0),
           "ACTUATOR,1,1,5,SW", "OUTGRID,1,3"]
@@ -121,9 +122,9 @@ def bench_memory() -> None:
             return
         kib = int(r.stdout.split()[-1])
         kib0 = int(base.stdout.split()[-1])
-        print(f"[3] 50 modes, 2^18 steps (run + save): peak RSS {kib / 2**20:.2f} GiB "
+        print(f"[3] 50 modes, 2^20 steps (run + save): peak RSS {kib / 2**20:.2f} GiB "
               f"(of which {kib0 / 2**20:.2f} GiB is the interpreter and imports), wall {wall:.1f} s "
-              f"(goal < 1 GiB)")
+              f"(goal < 2 GiB)")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,124 @@
+"""This checkout against another one (an earlier commit), timed in the same run (issue 14 goals).
+
+    git worktree add --detach ../dynresp-base 726177d       # the commit to compare against
+    python benchmarks/bench_base.py ../dynresp-base [--sweep] [--repeats 3]
+
+1. A missile-fin run (``decks/missile_fin/fin_softening.dat`` at AERO.V = 140 m/s, 18 modes, 7500
+   steps) in-process: ``dynresp_py.run(deck)`` from a loaded deck, best of several runs, in a child
+   process per checkout (each imports its own ``dynresp_py``); the children alternate so a load on
+   the shared machine hits both alike. Goal: >= 4x faster than the base commit. Printed beside: the
+   largest relative difference of the sensor signals and the modal response between the two.
+2. With ``--sweep``: ``dynresp sweep`` of the paper's study (``decks/missile_fin/study.yaml``, the
+   deck folder copied to a temporary folder for each checkout), wall time of each and the largest
+   difference of the boundaries (goal: under a third of the base's wall time, boundaries equal
+   within the study's ``tol``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+CHILD = r"""
+import json, sys, time
+sys.path.insert(0, {root!r})
+import numpy as np
+import dynresp_py as dr
+d = dr.load_deck({deck!r}, {{"AERO.V": 140.0}})
+res = dr.run(d)
+best = float("inf")
+for _ in range({repeats}):
+    t = time.perf_counter()
+    dr.run(d)
+    best = min(best, time.perf_counter() - t)
+stop = getattr(res, "stop_index", -1)
+np.savez({out!r}, xi=res.xi, **{{"s_" + k: v for k, v in res.signals.items()}})
+print(json.dumps({{"best": best, "status": res.status, "stop": stop}}))
+"""
+
+
+def child_env() -> dict[str, str]:
+    env = os.environ.copy()
+    env.pop("PYTHONPATH", None)
+    return env
+
+
+def time_fin(tree: Path, out: str, repeats: int) -> dict:
+    deck = str(tree / "decks" / "missile_fin" / "fin_softening.dat")
+    code = CHILD.format(root=str(tree), deck=deck, out=out, repeats=repeats)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=child_env(), check=False)
+    if r.returncode:
+        raise SystemExit(f"the fin run failed in {tree}:\n{r.stderr[-2000:]}")
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def bench_fin(base: Path, rounds: int, repeats: int) -> None:
+    import numpy as np
+
+    with tempfile.TemporaryDirectory() as d:
+        here, there = os.path.join(d, "here.npz"), os.path.join(d, "base.npz")
+        t_new, t_old = float("inf"), float("inf")
+        for _ in range(rounds):
+            t_old = min(t_old, time_fin(base, there, repeats)["best"])
+            got = time_fin(ROOT, here, repeats)
+            t_new = min(t_new, got["best"])
+        a, b = np.load(here), np.load(there)
+        m = got["stop"] if got["stop"] >= 0 else None  # an early stop leaves zeros after it: compare before
+        diff = max(float(np.max(np.abs(a[k][:m] - b[k][:m])) / max(np.max(np.abs(b[k][:m])), 1e-300))
+                   for k in b.files if k in a.files)
+    print(f"[1] missile fin, 7500 steps, in-process run: this checkout {t_new * 1e3:.1f} ms, base "
+          f"{t_old * 1e3:.1f} ms  ->  {t_old / t_new:.2f}x faster (goal >= 4x); largest relative "
+          f"difference of the signals and xi {diff:.1e} (before an early stop: {got['stop']})")
+
+
+def sweep(tree: Path, work: Path) -> tuple[float, dict[tuple[str, str], float]]:
+    folder = work / tree.name
+    shutil.copytree(tree / "decks" / "missile_fin", folder)
+    out = folder / "bench_study.h5"
+    cmd = [sys.executable, "-c", f"import sys; sys.path.insert(0, {str(tree)!r}); "
+           "from dynresp_py.cli import main; main()", "sweep", str(folder / "study.yaml"), "-o", str(out), "--quiet"]
+    t0 = time.perf_counter()
+    r = subprocess.run(cmd, capture_output=True, text=True, env=child_env(), cwd=folder, check=False)
+    wall = time.perf_counter() - t0
+    if r.returncode:
+        raise SystemExit(f"dynresp sweep failed in {tree}:\n{r.stdout[-1000:]}\n{r.stderr[-2000:]}")
+    with open(out.with_suffix(".csv")) as fh:
+        rows = list(csv.DictReader(fh))
+    return wall, {(row["series"], row["DFORCE.1.SCALE"]): float(row["boundary"]) for row in rows}
+
+
+def bench_sweep(base: Path) -> None:
+    with tempfile.TemporaryDirectory() as d:
+        w_old, b_old = sweep(base, Path(d) / "base")
+        w_new, b_new = sweep(ROOT, Path(d) / "here")
+    diff = max((abs(b_new[k] - b_old[k]) for k in b_old if k in b_new), default=float("nan"))
+    print(f"[2] missile-fin study (dynresp sweep, {len(b_new)} boundaries): this checkout {w_new:.1f} s, "
+          f"base {w_old:.1f} s  ->  {w_new / w_old:.2f} of the base's wall time (goal < 0.33); largest "
+          f"boundary difference {diff:.3g} m/s (the study's tol is 0.5 m/s)")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("base", type=Path, help="a checkout of the commit to compare against")
+    ap.add_argument("--rounds", type=int, default=3, help="alternations of the two children")
+    ap.add_argument("--repeats", type=int, default=5, help="runs per child (the best is kept)")
+    ap.add_argument("--sweep", action="store_true", help="also time the whole study (a minute or more)")
+    args = ap.parse_args()
+    print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}")
+    bench_fin(args.base.resolve(), args.rounds, args.repeats)
+    if args.sweep:
+        bench_sweep(args.base.resolve())
+
+
+if __name__ == "__main__":
+    main()
