@@ -33,7 +33,7 @@ from ..model.model import Model
 from ..nonlinear.elements import apply_preloads, compile_graph, reset_users
 from ..result import Result
 from . import diagnostics
-from .march import march
+from .march import march, march_batch
 
 CHUNK_BYTES = 64 * 2**20
 
@@ -405,6 +405,61 @@ def run_model(model: Model, cache: LinearBlockCache | None = None, check_core: b
     return _assemble(model, lb, prog, sigs, stats, core, xi, y_reb, divlim, t_start)
 
 
+def run_models(models: list[Model], cache: LinearBlockCache | None = None,
+               check_core: bool = True) -> list[Result | Exception]:
+    """:func:`run_model` for runs that share one linear block (equal :func:`linear_block_key`:
+    the amplitude points of a grid at one airspeed, series that differ only in the nonlinear
+    block), marched together (:func:`~dynresp_py.solvers.march.march_batch`). Returns a Result or
+    the exception of each run, in order (one run's failure does not stop the others)."""
+    out: list[Result | Exception | None] = [None] * len(models)
+    todo: list[tuple[int, dict]] = []
+    lb, key0 = None, None
+    cache = cache if cache is not None else LinearBlockCache(maxsize=1)
+    for i, model in enumerate(models):
+        try:
+            if model.window is None:
+                raise DeckError("a run needs a TIMEF card (the time window)", file=model.deck.path)
+            key = linear_block_key(model)
+            key0 = key if key0 is None else key0
+            if key != key0:
+                raise ValueError("run_models: the runs do not share a linear block")
+            t0 = _time.perf_counter()
+            lb = cache.get(model)
+            if not model.graph.actuators:
+                out[i] = run_model(model, cache, check_core)
+                continue
+            core = _checked_core(model, lb, check_core)
+            xl, yl_w, yl = _external_response(model, lb)
+            prog, time = compile_graph(model.graph), model.window.time
+            reset_users(prog)
+            apply_preloads(prog, model.graph, model.window.t0)
+            t_force = max((f.t_end for f in model.forces), default=time[0])
+            todo.append((i, dict(core=core, xl=xl, yl_w=yl_w, yl=yl, prog=prog, t0=t0, divlim=_divergence_limit(model),
+                                 forced_end=int(np.searchsorted(time, t_force, side="right")))))
+        except Exception as e:  # noqa: BLE001 - recorded for this run, the others go on
+            out[i] = e
+    if todo:
+        _march_and_finish(models, lb, todo, out)
+    return out  # type: ignore[return-value]
+
+
+def _march_and_finish(models: list[Model], lb: LinearBlock, todo: list[tuple[int, dict]],
+                      out: list) -> None:
+    """The batched march of :func:`run_models` and each run's rebuild and verdict."""
+    m0 = models[todo[0][0]]
+    marched = march_batch([t["yl"] for _, t in todo], lb.h, [t["prog"] for _, t in todo], m0.window.time,
+                          orders=lb.orders, divlims=[t["divlim"] for _, t in todo],
+                          forced_ends=[t["forced_end"] for _, t in todo], spectra=lb.spectra)
+    for (i, t), (u, sigs, stats) in zip(todo, marched, strict=True):
+        model = models[i]
+        try:
+            _check_finite(sigs, model.window.time)
+            xi, y_reb = _rebuild(lb, t["xl"], t["yl_w"], u, model.window.n)
+            out[i] = _assemble(model, lb, t["prog"], sigs, stats, t["core"], xi, y_reb, t["divlim"], t["t0"])
+        except Exception as e:  # noqa: BLE001 - recorded for this run, the others go on
+            out[i] = e
+
+
 def _checked_core(model: Model, lb: LinearBlock, check_core: bool) -> dict:
     """The checks of the linear block: finite impulse responses and a stable core (cached on ``lb``)."""
     if not np.all(np.isfinite(lb.h)):
@@ -455,12 +510,17 @@ def _march_model(model: Model, lb: LinearBlock, yl: np.ndarray) -> tuple:
         u = np.zeros((w.n, 0))
         sigs = np.zeros((w.n, len(prog.names)))
         stats = {"max_iterations": 0, "unconverged_steps": 0, "stop_index": -1}
+    _check_finite(sigs, time)
+    return prog, u, sigs, stats, divlim
+
+
+def _check_finite(sigs: np.ndarray, time: np.ndarray) -> None:
+    """NumericalCheckError when the marched signals hold NaN or Inf."""
     if not np.all(np.isfinite(sigs)):
         bad = int(np.nonzero(~np.all(np.isfinite(sigs), axis=1))[0][0])
         raise NumericalCheckError(f"the march produced NaN or Inf at t = {time[bad]:.6g} s (the response grew "
                                   "without bound): shorten the simulation zone or check the elements",
                                   check="nonfinite")
-    return prog, u, sigs, stats, divlim
 
 
 PROGRESS_STEPS = 2**18

@@ -265,3 +265,102 @@ def _progress_bar(n_steps: int) -> object:
 
     return tqdm(total=n_steps, desc="march", unit="step", unit_scale=True, file=sys.stderr, leave=False,
                 mininterval=0.5)
+
+
+class _BatchRun:
+    """The state of one run of :func:`march_batch`: its arrays, leaf and early-stop test."""
+
+    def __init__(self, yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: float, maxit: int,
+                 orders: np.ndarray, divlim: float | None, forced_end: int) -> None:
+        N, ns = yl.shape
+        na = h.shape[2]
+        self.yl, self.prog, self.divlim, self.forced_end = yl, prog, divlim, forced_end
+        self.u, self.sigs = np.zeros((N, na)), np.zeros((N, len(prog.names)))
+        self.xh, self.hist = np.zeros((N, ns)), np.zeros((N, ns))
+        self.stats = np.zeros(2, dtype=np.int64)
+        self.stop, self.limit = -1, None
+        dt = float(time[1] - time[0]) if N > 1 else 1.0
+        kern = _python_leaf(prog) if prog.has_user else _leaf
+        self.args = (yl, self.hist, h, self.u, self.sigs, time, prog.ip, prog.fp, prog.ws, tol, maxit,
+                     self.stats, orders, self.xh, dt)
+        self.kern = kern
+
+    def leaf(self, lo: int, hi: int) -> None:
+        """March steps lo..hi-1, then the early-stop test (as in :func:`march`)."""
+        self.kern(lo, hi, *self.args)
+        fe = self.forced_end
+        if self.divlim is None or hi <= fe or fe <= 0:
+            return
+        if self.limit is None:
+            fpk = np.max(np.abs(self.xh[:fe]), axis=0)
+            self.limit = np.where(fpk > 0, self.divlim * fpk, np.inf)
+        over = np.abs(self.xh[max(lo, fe):hi]) > self.limit
+        if over.any():
+            self.stop = max(lo, fe) + int(np.nonzero(over.any(axis=1))[0][0]) + 1
+
+    def result(self) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
+        if self.stop >= 0:
+            self.u[self.stop:] = 0.0
+            self.sigs[self.stop:] = 0.0
+        return self.u, self.sigs, {"max_iterations": int(self.stats[0]), "unconverged_steps": int(self.stats[1]),
+                                   "stop_index": int(self.stop)}
+
+
+def march_batch(yls: list[np.ndarray], h: np.ndarray, progs: list[Program], time: np.ndarray,
+                tol: float = 1e-11, maxit: int = 25, leaf: int = LEAF, orders: np.ndarray | None = None,
+                divlims: list[float | None] | None = None, forced_ends: list[int] | None = None,
+                spectra: dict | None = None) -> list[tuple[np.ndarray, np.ndarray, dict[str, int]]]:
+    """:func:`march` for several runs that share the impulse responses ``h`` (one linear block):
+    run r has its own forced response ``yls[r]`` (N, ns), nonlinear block ``progs[r]``, early-stop
+    limit ``divlims[r]`` and forced part ``forced_ends[r]``. The runs go through the divide and
+    conquer together: at every node the history convolutions of all runs still marching are one
+    FFT over the batch; the leaves are marched run by run. Returns :func:`march`'s triple per run
+    (the same values to rounding as one :func:`march` call each)."""
+    R = len(progs)
+    if R == 0:
+        return []
+    N, ns = yls[0].shape
+    na = h.shape[2]
+    orders = np.zeros(ns, dtype=np.int64) if orders is None else np.asarray(orders, dtype=np.int64)
+    divlims = divlims if divlims is not None else [None] * R
+    forced_ends = forced_ends if forced_ends is not None else [0] * R
+    runs = [_BatchRun(yls[r], h, progs[r], time, tol, maxit, orders, divlims[r], forced_ends[r]) for r in range(R)]
+    cache: dict[int, np.ndarray] = {} if spectra is None else spectra
+    top = leaf
+    while top < N:
+        top *= 2
+
+    def spectrum(L: int) -> np.ndarray:
+        if L not in cache:
+            hl = np.zeros((L, ns, na))
+            m = min(L, N)
+            hl[:m] = h[:m]
+            cache[L] = np.fft.rfft(hl, axis=0)
+        return cache[L]
+
+    def solve(lo: int, hi: int) -> None:
+        live = [r for r in runs if r.stop < 0]
+        if lo >= N or not live:
+            return
+        if hi - lo <= leaf:
+            for r in live:
+                r.leaf(lo, min(hi, N))
+            return
+        mid = (lo + hi) // 2
+        solve(lo, mid)
+        live = [r for r in runs if r.stop < 0]
+        if mid < N and live:
+            L = hi - lo
+            Hs = spectrum(L)
+            U = np.fft.rfft(np.stack([r.u[lo:mid] for r in live], axis=1), n=L, axis=0)  # (f, R, na)
+            if ns == 1 and na == 1:
+                C = np.fft.irfft(Hs[:, 0, 0, None] * U[:, :, 0], n=L, axis=0)[:, :, None]
+            else:
+                C = np.fft.irfft(np.einsum("fsa,fra->frs", Hs, U), n=L, axis=0)
+            end = min(hi, N)
+            for k, r in enumerate(live):
+                r.hist[mid:end] += C[mid - lo:end - lo, k]
+        solve(mid, hi)
+
+    solve(0, top)
+    return [r.result() for r in runs]

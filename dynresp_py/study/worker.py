@@ -96,6 +96,8 @@ def run_batch(runner: Any, items: list[tuple[str, str, str, dict[str, Any]]]) ->
     A failing run is recorded with its error text; the batch goes on.
     """
     cache = worker_cache()
+    if len(items) > 1 and hasattr(runner, "run_many"):
+        return _run_many(runner, items, cache)
     out: list[RunRecord] = []
     for series, deck, label, ov in items:
         t0 = time.perf_counter()
@@ -107,6 +109,27 @@ def run_batch(runner: Any, items: list[tuple[str, str, str, dict[str, Any]]]) ->
                                  sensors=sensors))
         except Exception as e:  # noqa: BLE001 - every failure is recorded, the study goes on
             out.append(RunRecord.failure(series, label, ov, _error_text(e), time.perf_counter() - t0))
+    return out
+
+
+def _run_many(runner: Any, items: list[tuple[str, str, str, dict[str, Any]]],
+              cache: dict[str, Any]) -> list[RunRecord]:
+    """:func:`run_batch` through the runner's ``run_many(requests, cache)`` (runs that share a
+    linear block marched together): one outcome or exception per request; the batch's wall time is
+    shared evenly among its runs."""
+    t0 = time.perf_counter()
+    try:
+        got = runner.run_many([(deck, ov) for _, deck, _, ov in items], cache)
+    except Exception as e:  # noqa: BLE001 - the batch failed as a whole: every run records it
+        got = [e] * len(items)
+    wall = (time.perf_counter() - t0) / max(len(items), 1)
+    out: list[RunRecord] = []
+    for (series, _, label, ov), g in zip(items, got, strict=True):
+        if isinstance(g, BaseException):
+            out.append(RunRecord.failure(series, label, ov, _error_text(g), wall))
+        else:
+            out.append(RunRecord(series, label, ov, str(g.status), float(g.peak), wall,
+                                 sensors=dict(getattr(g, "sensors", {}) or {})))
     return out
 
 
@@ -168,8 +191,37 @@ class IOMRunner:
     def __call__(self, deck: str, overrides: dict[str, Any], cache: dict[str, Any]) -> RunOutcome:
         """One run: status, peak |first SENSOR| over the window (NaN without a sensor) and every
         sensor's envelope figures. With :data:`WINDOW_KEY` the window is scaled (see there)."""
-        import numpy as np
+        import dynresp_py as dr
 
+        d = self._deck(deck, overrides)
+        return self._outcome(d, dr.run(d, cache=self._block_cache(cache)))
+
+    def run_many(self, requests: list[tuple[str, dict[str, Any]]], cache: dict[str, Any]) -> list[Any]:
+        """Several runs ((deck, overrides) each): those that share a linear block are marched together
+        (:func:`dynresp_py.solvers.iom.run_models`). Returns a :class:`RunOutcome` or the exception of
+        each run, in order."""
+        import dynresp_py as dr
+
+        from ..solvers.iom import linear_block_key, run_models
+
+        out: list[Any] = [None] * len(requests)
+        groups: dict[str, list[tuple[int, Any, Any]]] = {}
+        for i, (deck, ov) in enumerate(requests):
+            try:
+                d = self._deck(deck, ov)
+                m = dr.build_model(d)
+                groups.setdefault(linear_block_key(m) if m.window is not None else f"#{i}", []).append((i, d, m))
+            except Exception as e:  # noqa: BLE001 - recorded for this run
+                out[i] = e
+        for members in groups.values():
+            results = run_models([m for _, _, m in members], cache=self._block_cache(cache))
+            for (i, d, _), res in zip(members, results, strict=True):
+                out[i] = res if isinstance(res, Exception) else self._outcome(d, res)
+        return out
+
+    @staticmethod
+    def _deck(deck: str, overrides: dict[str, Any]) -> Any:
+        """The deck with the overrides (and the window scaled by :data:`WINDOW_KEY`)."""
         import dynresp_py as dr
 
         ov = dict(overrides)
@@ -178,7 +230,13 @@ class IOMRunner:
         if scale is not None:
             ov.update(scaled_window(d, float(scale)))
             d = dr.load_deck(deck, overrides=ov)
-        res = dr.run(d, cache=self._block_cache(cache))
+        return d
+
+    @staticmethod
+    def _outcome(d: Any, res: Any) -> RunOutcome:
+        """Status, peak |first SENSOR| (NaN without one) and the sensors' envelope figures of a result."""
+        import numpy as np
+
         name = first_sensor(d)
         peak = math.nan
         if name is not None:
