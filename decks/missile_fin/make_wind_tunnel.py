@@ -12,14 +12,18 @@ fins 2, 4; the vertical ones see no vertical incidence), the k = 0 gust column t
 ``V dalpha``: on each Theodorsen strip (semi-chord b, hinge-line position A semi-chords aft of
 mid-chord, span WIDTH) the lift ``q 2 pi (2 b) WIDTH da`` acts at the quarter chord, i.e. a force
 ``P = -q 4 pi b WIDTH da`` on the plunge DOF (positive down) and a moment
-``q 4 pi b^2 (A + 1/2) WIDTH da`` on the pitch DOF (nose-up), written as DFORCE STEP cards.
+``q 4 pi b^2 (A + 1/2) WIDTH da`` on the pitch DOF (nose-up). They are applied through the loop,
+as ACTUATOR forces of GAINs on a SIGNAL AOA (the incidence, rad, ramped over 20 ms), rather than as
+DFORCE STEP cards: the linear block solves its window as periodic, so a step still on at the end
+of the window wraps round to t = 0 and starts the run with a transient; the loop is causal.
 ``da`` is the incidence in the strip's own frame: the missile's incidence times the vertical
 component ``n . e_z`` of the surface normal (``n = e_x x s``). The missile is pitched nose-down
 (DALPHA < 0 about the body), so fin 4, whose normal points down, sees a positive incidence that
 adds to the load its command gives.
 
 Run from this folder: ``python make_wind_tunnel.py`` (about 10 s: it rebuilds the modes for the
-root-moment coefficients).
+root-moment coefficients); ``python make_wind_tunnel.py --figure`` runs the deck and draws
+``docs/figures/wind_tunnel.png`` (the analogue of the paper's figure 18).
 """
 
 from __future__ import annotations
@@ -72,7 +76,7 @@ def aoa_cards(rho: float, dalpha: float, t1: float) -> list[str]:
             sid += 1
             out += [f"GAIN,A{sid},AOA,{val / dalpha:.9g}", f"ACTUATOR,{sid},{g},{comp},A{sid},1.0"]
     tr = T_AOA_RISE
-    return [f"SIGNAL,AOA,8", f"TABLED1,8", f",0.0,0.0,{t1:.6g},0.0,{t1 + tr:.6g},{dalpha:.6g},ENDT", *out]
+    return ["SIGNAL,AOA,8", "TABLED1,8", f",0.0,0.0,{t1:.6g},0.0,{t1 + tr:.6g},{dalpha:.6g},ENDT", *out]
 
 
 def command_table() -> list[str]:
@@ -114,5 +118,43 @@ def main(out: Path = HERE) -> None:
     print(f"wrote {out / 'wind_tunnel.dat'}")
 
 
+def figure(path: Path = HERE.parent.parent / "docs" / "figures" / "wind_tunnel.png") -> Path:
+    """Run the deck and plot the root bending moment and the fin command against time."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    import dynresp_py as dr
+
+    res = dr.run(str(HERE / "wind_tunnel.dat"))
+    t = res.time
+    live = np.nonzero(res.signals["MACT"])[0]  # the march's early stop leaves the rest at 0
+    ok = np.isfinite(res.outputs["RBM"]) & (t <= min(TOFF, t[live[-1]]))
+    fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(8, 5.5), height_ratios=[2, 1])
+    a1.plot(t[ok], res.outputs["RBM"][ok], lw=0.6, color="C0")
+    a1.set_ylabel("fin 4 root bending moment, N m")
+    a1.set_ylim(-15, 15)
+    a1.set_title(f"wind tunnel at {V:g} m/s: turbulence, 0.3 Hz fin sweep, AoA step at {T_AOA:g} s "
+                 f"({res.status})", fontsize=9)
+    a2.plot(t[ok], np.degrees(res.signals["CMD"][ok]), color="C1", label="fin command, deg")
+    a2.plot(t[ok], res.signals["MACT"][ok] / 1.25 * 10, color="C2", lw=0.6,
+            label="actuator moment, 10 x M/M0")
+    a2.axhline(1.6, color="C2", ls=":", lw=0.8)
+    a2.axhline(8.0, color="C2", ls="--", lw=0.8)
+    a2.set_ylim(-1, 12)
+    a2.set_xlabel("time, s")
+    a2.legend(fontsize=8, loc="upper left")
+    for a in (a1, a2):
+        a.axvline(T_AOA, color="k", lw=0.5, ls="--")
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 if __name__ == "__main__":
-    main()
+    if "--figure" in sys.argv[1:]:
+        print(f"wrote {figure()}")
+    else:
+        main()
