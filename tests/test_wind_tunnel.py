@@ -9,7 +9,7 @@ at 146 m/s the fin is stable while its static moment is below 0.2 Nm and unstabl
 This file asserts, from the run, that the root-moment oscillation does not grow while the
 actuator's moment is low and grows once it has passed the critical moment. It is a REGRESSION
 test of the deck's behaviour (its verdict was checked by hand unchanged at DT/2).
-Runtime: one run, about 10 s.
+Runtime: one run, about 15 s on the 2-core machine.
 """
 
 from __future__ import annotations
