@@ -194,33 +194,19 @@ def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: f
     dt = float(time[1] - time[0]) if N > 1 else 1.0
     hist = np.zeros((N, ns))
     stats = np.zeros(2, dtype=np.int64)
-    if prog.has_user:
-        pyleaf = _python_leaf(prog)
-
-        def leaf_fn(lo: int, hi: int) -> None:
-            pyleaf(lo, hi, yl, hist, h, u, sigs, time, prog.ip, prog.fp, prog.ws, tol, maxit, stats, orders, xh,
-                   dt)
-    else:
-        def leaf_fn(lo: int, hi: int) -> None:
-            _leaf(lo, hi, yl, hist, h, u, sigs, time, prog.ip, prog.fp, prog.ws, tol, maxit, stats, orders, xh, dt)
-
+    leaf_fn = _leaf_function(prog, (yl, hist, h, u, sigs, time), (tol, maxit, stats, orders, xh, dt))
     top = leaf
     while top < N:
         top *= 2
     cache: dict[int, np.ndarray] = {} if spectra is None else spectra
     bar = _progress_bar(N) if progress else None
-    state = {"stop": -1, "limit": None}
+    state = {"stop": -1}
+    early = _EarlyStop(divlim, forced_end)
 
     def check(lo: int, hi: int) -> None:
-        """Early stop after the leaf lo..hi-1 (see the docstring)."""
-        if divlim is None or hi <= forced_end or forced_end <= 0:
-            return
-        if state["limit"] is None:
-            fpk = np.max(np.abs(xh[:forced_end]), axis=0)
-            state["limit"] = np.where(fpk > 0, divlim * fpk, np.inf)
-        over = np.abs(xh[max(lo, forced_end):hi]) > state["limit"]
-        if over.any():
-            state["stop"] = max(lo, forced_end) + int(np.nonzero(over.any(axis=1))[0][0]) + 1
+        stop = early.check(xh, lo, hi)
+        if stop >= 0:
+            state["stop"] = stop
 
     def spectrum(L: int) -> np.ndarray:
         if L not in cache:
@@ -242,15 +228,7 @@ def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: f
         mid = (lo + hi) // 2
         solve(lo, mid)
         if mid < N and state["stop"] < 0:
-            L = hi - lo
-            Hs = spectrum(L)
-            U = np.fft.rfft(u[lo:mid], n=L, axis=0)
-            if ns == 1 and na == 1:
-                C = np.fft.irfft(Hs[:, 0, 0] * U[:, 0], n=L)[:, None]
-            else:
-                C = np.fft.irfft(np.einsum("fsa,fa->fs", Hs, U), n=L, axis=0)
-            end = min(hi, N)
-            hist[mid:end] += C[mid - lo:end - lo]
+            _add_history(hist, spectrum(hi - lo), u, lo, mid, hi)
         solve(mid, hi)
 
     try:
@@ -264,6 +242,55 @@ def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: f
         sigs[stop:] = 0.0
     return u, sigs, {"max_iterations": int(stats[0]), "unconverged_steps": int(stats[1]), "stop_index": stop}
 
+
+
+
+def _add_history(hist: np.ndarray, Hs: np.ndarray, u: np.ndarray, lo: int, mid: int, hi: int) -> None:
+    """Add the convolution of the inputs ``u[lo:mid]`` with h (spectrum ``Hs`` of length hi - lo) to the
+    history of the steps mid .. hi-1 (one FFT product: the divide-and-conquer node)."""
+    L, N = hi - lo, hist.shape[0]
+    U = np.fft.rfft(u[lo:mid], n=L, axis=0)
+    if Hs.shape[1] == 1 and Hs.shape[2] == 1:
+        C = np.fft.irfft(Hs[:, 0, 0] * U[:, 0], n=L)[:, None]
+    else:
+        C = np.fft.irfft(np.einsum("fsa,fa->fs", Hs, U), n=L, axis=0)
+    end = min(hi, N)
+    hist[mid:end] += C[mid - lo:end - lo]
+
+def _leaf_function(prog: Program, arrays: tuple, settings: tuple) -> Callable[[int, int], None]:
+    """The leaf of the march over steps lo..hi-1: the compiled ``_leaf``, or the same body run by
+    Python when the program holds USERFUN elements. ``arrays`` = (yl, hist, h, u, sigs, time) and
+    ``settings`` = (tol, maxit, stats, orders, xh, dt), as :func:`_leaf_body` takes them."""
+    yl, hist, h, u, sigs, time = arrays
+    tol, maxit, stats, orders, xh, dt = settings
+    body = _python_leaf(prog) if prog.has_user else _leaf
+
+    def leaf_fn(lo: int, hi: int) -> None:
+        body(lo, hi, yl, hist, h, u, sigs, time, prog.ip, prog.fp, prog.ws, tol, maxit, stats, orders, xh, dt)
+
+    return leaf_fn
+
+
+class _EarlyStop:
+    """The early stop of the march (TIMEF DIVLIM): once a sensor's displacement exceeds ``divlim``
+    times its peak over the forced part (samples 0 .. ``forced_end`` - 1)."""
+
+    def __init__(self, divlim: float | None, forced_end: int) -> None:
+        self.divlim, self.forced_end = divlim, forced_end
+        self.limit: np.ndarray | None = None
+
+    def check(self, xh: np.ndarray, lo: int, hi: int) -> int:
+        """After the leaf lo..hi-1: the first sample not to march (-1 to go on)."""
+        fe = self.forced_end
+        if self.divlim is None or hi <= fe or fe <= 0:
+            return -1
+        if self.limit is None:
+            fpk = np.max(np.abs(xh[:fe]), axis=0)
+            self.limit = np.where(fpk > 0, self.divlim * fpk, np.inf)
+        over = np.abs(xh[max(lo, fe):hi]) > self.limit
+        if over.any():
+            return max(lo, fe) + int(np.nonzero(over.any(axis=1))[0][0]) + 1
+        return -1
 
 def _progress_bar(n_steps: int) -> object:
     """A tqdm bar of the march's steps on stderr."""
@@ -282,29 +309,22 @@ class _BatchRun:
                  orders: np.ndarray, divlim: float | None, forced_end: int) -> None:
         N, ns = yl.shape
         na = h.shape[2]
-        self.yl, self.prog, self.divlim, self.forced_end = yl, prog, divlim, forced_end
+        self.yl, self.prog = yl, prog
         self.u, self.sigs = np.zeros((N, na)), np.zeros((N, len(prog.names)))
         self.xh, self.hist = np.zeros((N, ns)), np.zeros((N, ns))
         self.stats = np.zeros(2, dtype=np.int64)
-        self.stop, self.limit = -1, None
+        self.stop = -1
+        self.early = _EarlyStop(divlim, forced_end)
         dt = float(time[1] - time[0]) if N > 1 else 1.0
-        kern = _python_leaf(prog) if prog.has_user else _leaf
-        self.args = (yl, self.hist, h, self.u, self.sigs, time, prog.ip, prog.fp, prog.ws, tol, maxit,
-                     self.stats, orders, self.xh, dt)
-        self.kern = kern
+        self.kern = _leaf_function(prog, (yl, self.hist, h, self.u, self.sigs, time),
+                                   (tol, maxit, self.stats, orders, self.xh, dt))
 
     def leaf(self, lo: int, hi: int) -> None:
         """March steps lo..hi-1, then the early-stop test (as in :func:`march`)."""
-        self.kern(lo, hi, *self.args)
-        fe = self.forced_end
-        if self.divlim is None or hi <= fe or fe <= 0:
-            return
-        if self.limit is None:
-            fpk = np.max(np.abs(self.xh[:fe]), axis=0)
-            self.limit = np.where(fpk > 0, self.divlim * fpk, np.inf)
-        over = np.abs(self.xh[max(lo, fe):hi]) > self.limit
-        if over.any():
-            self.stop = max(lo, fe) + int(np.nonzero(over.any(axis=1))[0][0]) + 1
+        self.kern(lo, hi)
+        stop = self.early.check(self.xh, lo, hi)
+        if stop >= 0:
+            self.stop = stop
 
     def result(self) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
         if self.stop >= 0:
