@@ -237,7 +237,10 @@ def write_deck(m: ImportedModel, modes: Modes | None, out: str, sid: int | None 
     D.append(f"$ units: {m.units}")
     D.append(f"INCLUDE '{stem}_structure.inc'")
     if m.panels:
-        if supersonic:
+        if supersonic and "piston" in m.extra:
+            D.append(f"INCLUDE '{stem}_aero.inc'")
+            D.extend(piston_cards(m.extra["piston"], res))
+        elif supersonic:
             D.append(f"$ INCLUDE '{stem}_aero.inc'  (Mach {mach}: the doublet lattice is subsonic; the aero "
                      "cards are translated but not used)")
             res.notes.append(f"Mach {mach} >= 1: the doublet-lattice aerodynamics here are subsonic; the panels "
@@ -250,7 +253,8 @@ def write_deck(m: ImportedModel, modes: Modes | None, out: str, sid: int | None 
         D.append(f"QHHFILE,{os.path.basename(qpath)}")
         res.cards["QHHFILE"] += 1
     refc = m.refc if m.refc else 1.0
-    if case is not None and case.method in ("PK", "PKNL", "PKS", "PKNLS") and not (supersonic and m.panels):
+    no_aero = supersonic and m.panels and "piston" not in m.extra
+    if case is not None and case.method in ("PK", "PKNL", "PKS", "PKNLS") and not no_aero:
         vels = [abs(v) for v in case.velocity]
         rho = case.density[0]
         D.append(f"AERO,0,{num(vels[0])},{num(rho)},{num(refc)},{num(mach)}")
@@ -297,6 +301,22 @@ def write_deck(m: ImportedModel, modes: Modes | None, out: str, sid: int | None 
     res.paths = [p for _, p in tmp]
     res.flutter = case
     return res
+
+
+def piston_cards(piston: dict, res: Written) -> list[str]:
+    """PISTON (``order``, no Mach correction, GAMMA 1.4, on the CAERO1 boxes) and, for order 3, one
+    PTHICK with its three AEFACT lists (stations, root and tip half-thickness, percent chord) per
+    CAERO1 id of ``piston["thickness"]`` (AEFACT ids 95000/96000/97000 + the CAERO1 id)."""
+    out = [f"PISTON,{piston['order']},NO,1.4,CAERO1"]
+    res.cards["PISTON"] += 1
+    for eid, (x, tr, tt) in sorted(piston.get("thickness", {}).items()):
+        ids = (95000 + eid, 96000 + eid, 97000 + eid)
+        out.append(f"PTHICK,{eid},{ids[0]},{ids[1]},{ids[2]}")
+        for i, vals in zip(ids, (x, tr, tt), strict=True):
+            out.append(f"AEFACT,{i}," + ",".join(num(v) for v in vals))
+        res.cards["PTHICK"] += 1
+        res.cards["AEFACT"] += 3
+    return out
 
 
 def _dedup(v: list[float]) -> list[float]:

@@ -112,6 +112,18 @@ def read_zaero(path: str) -> ImportedModel:
     by: dict[str, list[RawCard]] = {}
     for c in zc:
         by.setdefault(c.name, []).append(c)
+    _read_reference(m, by)
+    labels = _read_caero7(m, by)
+    _read_pafoil7(m, by)
+    for c in by.get("BODY7", []):
+        m.unsupported.append(f"BODY7 {F(c).int(2)} (body: no equivalent)")
+    _read_splines(m, by, labels)
+    _read_flutter(m, by)
+    return m
+
+
+def _read_reference(m: ImportedModel, by: dict[str, list[RawCard]]) -> None:
+    """AEFACT lists, SET1 grid sets and AEROZ (reference lengths, symmetry, units)."""
     for c in by.get("AEFACT", []):
         f = F(c)
         m.aefact[f.int(2)] = f.reals_from(3)
@@ -129,6 +141,10 @@ def read_zaero(path: str) -> ImportedModel:
         m.extra["units"] = (mu, lu)
         m.refc, m.refb, m.refs = f.real(7, None), f.real(8, None), f.real(9, None)
         m.converted["AEROZ"] += 1
+
+
+def _read_caero7(m: ImportedModel, by: dict[str, list[RawCard]]) -> dict[str, tuple[int, int]]:
+    """CAERO7 macro panels -> :class:`Panel`; returns LABEL -> (first box id, number of boxes)."""
     labels: dict[str, tuple[int, int]] = {}
     for c in by.get("CAERO7", []):
         f = F(c)
@@ -161,15 +177,22 @@ def read_zaero(path: str) -> ImportedModel:
         if f.int(9, 0):
             m.thickness[f"CAERO7 {wid}"] = {"PAFOIL7": f.int(9)}
         m.converted["CAERO7"] += 1
+    return labels
+
+
+def _read_pafoil7(m: ImportedModel, by: dict[str, list[RawCard]]) -> None:
+    """PAFOIL7 airfoils: AEFACT ids (sign kept) and their lists, kept in ``m.thickness``."""
     for c in by.get("PAFOIL7", []):
         f = F(c)
         ids = {k: f.int(p, 0) for k, p in (("ITAX", 3), ("ITHR", 4), ("ICAMR", 5), ("ITHT", 7), ("ICAMT", 8))}
         m.thickness[f"PAFOIL7 {f.int(2)}"] = {k: (v, m.aefact.get(abs(v))) for k, v in ids.items()}
-        m.thickness[f"PAFOIL7 {f.int(2)}"].update(RADR=f.real(6, 0.0), RADT=f.real(9, 0.0))
-        m.unsupported.append(f"PAFOIL7 {f.int(2)} (airfoil thickness/camber: used only by ZONA7U; kept for "
-                             "piston theory)")
-    for c in by.get("BODY7", []):
-        m.unsupported.append(f"BODY7 {F(c).int(2)} (body: no equivalent)")
+        m.thickness[f"PAFOIL7 {f.int(2)}"].update(RADR=f.real(6, 0.0), RADT=f.real(9, 0.0),
+                                                   where=(c.file, c.line))
+        m.converted["PAFOIL7"] += 1
+
+
+def _read_splines(m: ImportedModel, by: dict[str, list[RawCard]], labels: dict[str, tuple[int, int]]) -> None:
+    """PANLST1/2/3 box lists and SPLINE1 (surface) / SPLINE2 (beam) -> :class:`Spline`."""
     panl = {}
     for kind in ("PANLST1", "PANLST2", "PANLST3"):
         for c in by.get(kind, []):
@@ -195,6 +218,10 @@ def read_zaero(path: str) -> ImportedModel:
                         boxes=boxes, file=c.file, line=c.line)
             m.splines.append(sp)
             m.converted[kind] += 1
+
+
+def _read_tables(m: ImportedModel, by: dict[str, list[RawCard]]) -> dict[int, tuple[float, list[float], int]]:
+    """MKAEROZ (id -> (Mach, k list, METHOD)) and TABDMP1 (kept in ``m.extra``)."""
     mk: dict[int, tuple[float, list[float], int]] = {}
     for c in by.get("MKAEROZ", []):
         f = F(c)
@@ -213,6 +240,14 @@ def read_zaero(path: str) -> ImportedModel:
             xy.append(f.real(p))
         tab[f.int(2)] = {"sid": f.int(2), "type": f.word(3, "G"), "f": xy[0::2], "g": xy[1::2]}
         m.converted["TABDMP1"] += 1
+    m.extra["mkaeroz"] = mk
+    m.extra["tabdmp1"] = tab
+    return mk
+
+
+def _read_flutter(m: ImportedModel, by: dict[str, list[RawCard]]) -> None:
+    """FLUTTER + FIXMDEN (+ MKAEROZ, TABDMP1) -> :class:`FlutterCase` (p-k at one Mach)."""
+    mk = _read_tables(m, by)
     fix = {F(c).int(2): c for c in by.get("FIXMDEN", [])}
     for name in ("FIXMACH", "FIXMATM"):
         for c in by.get(name, []):
@@ -232,10 +267,7 @@ def read_zaero(path: str) -> ImportedModel:
         mach, ks, meth = mk[idmk]
         vel = fc.reals_from(10)
         case = FlutterCase(setid, "PK", [fc.real(4)], [mach], vel, file=c.file, line=c.line)
-        case.extra["sym"] = sym
-        case.extra["ks"] = ks
-        case.extra["method"] = meth
-        case.extra["tabdamp"] = f.int(6, 0)
+        case.extra.update(sym=sym, ks=ks, method=meth, tabdamp=f.int(6, 0), idmk=idmk)
         m.flutter.append(case)
         fu = (fc.word(5, "NONE"), fc.word(6, "NONE"))
         if fu != m.extra.get("units", fu):
@@ -243,9 +275,49 @@ def read_zaero(path: str) -> ImportedModel:
                            f"{m.units}")
         m.converted["FLUTTER"] += 1
         m.converted["FIXMDEN"] += 1
-    m.extra["mkaeroz"] = mk
-    m.extra["tabdmp1"] = tab
-    return m
+
+
+def _airfoil_of(m: ImportedModel, wid: int) -> dict | None:
+    """The PAFOIL7 entry of CAERO7 ``wid`` (None when it has none)."""
+    ref = m.thickness.get(f"CAERO7 {wid}")
+    return None if ref is None else m.thickness.get(f"PAFOIL7 {ref['PAFOIL7']}")
+
+
+def _map_piston(m: ImportedModel, case: FlutterCase) -> None:
+    """A supersonic FLUTTER case onto piston theory: ZONA7 (MKAEROZ METHOD 0) -> first order,
+    ZONA7U (METHOD 2) -> third order with each CAERO7's PAFOIL7 half-thickness (``m.extra["piston"]``:
+    ``order`` and ``thickness``, CAERO1 id -> (stations, root, tip) in percent chord)."""
+    mach, meth, idmk = case.mach[0], case.extra["method"], case.extra.get("idmk")
+    order = 3 if meth == 2 else 1
+    thick: dict[int, tuple[list[float], list[float], list[float]]] = {}
+    if order == 3:
+        for p in m.panels:
+            af = _airfoil_of(m, p.eid)
+            if af is None:
+                m.notes.append(f"CAERO7 {p.eid} has no PAFOIL7: a flat plate for third-order piston theory")
+                continue
+            x, tr, tt = af["ITAX"][1], af["ITHR"][1], af["ITHT"][1] or af["ITHR"][1]
+            if x is None or tr is None:
+                raise DeckError(f"PAFOIL7 of CAERO7 {p.eid}: AEFACT {abs(af['ITAX'][0])} or {af['ITHR'][0]} is not "
+                                "defined", file=af["where"][0], line=af["where"][1], card="PAFOIL7", field="ITAX")
+            thick[p.eid] = (list(x), list(tr), list(tt))
+            cam = [v for k in ("ICAMR", "ICAMT") for v in (af[k][1] or [])]
+            if any(abs(v) > 0 for v in cam) or af["RADR"] or af["RADT"]:
+                m.notes.append(f"CAERO7 {p.eid}: PAFOIL7 camber / nose radii not used by piston theory")
+    m.extra["piston"] = {"order": order, "thickness": thick}
+    if order == 3:
+        used = ", ".join(f"PAFOIL7 {m.thickness[f'CAERO7 {w}']['PAFOIL7']} -> PTHICK {w}" for w in thick)
+        m.notes.append(f"MKAEROZ {idmk} Mach {mach:g} METHOD 2 (supersonic ZONA7U thickness effects) mapped onto "
+                       f"third-order piston theory (PISTON ORDER 3) with the airfoil half-thickness "
+                       f"({used or 'no PAFOIL7'})")
+    else:
+        if meth:
+            m.unsupported.append(f"MKAEROZ {idmk} METHOD {meth}: no equivalent; first-order piston theory used")
+        airf = sorted(k for k in m.thickness if k.startswith("PAFOIL7"))
+        m.notes.append(f"MKAEROZ {idmk} Mach {mach:g} (supersonic ZONA7, no thickness) mapped onto first-order "
+                       "piston theory (PISTON ORDER 1)" + (f"; {', '.join(airf)} not used" if airf else ""))
+    if mach < 1.5:
+        m.notes.append(f"Mach {mach:g}: piston theory is poor below about 1.5 (see docs/piston.md)")
 
 
 def _divisions(m: ImportedModel, f: F, sid: int, n: int, pos: int) -> list[float] | None:
@@ -298,8 +370,8 @@ def import_zaero(job: str, out: str, modes: str | None = None, subcase: int | No
         if m.symxz or symm != 1:
             m.symxz = symm
         if mach >= 1.0:
-            m.unsupported.append(f"MKAEROZ Mach {mach} (supersonic ZONA7): the doublet lattice here is subsonic")
-        if case.extra["method"]:
-            m.unsupported.append(f"MKAEROZ METHOD {case.extra['method']} (ZONA7U thickness effects)")
+            _map_piston(m, case)
+        elif case.extra["method"]:
+            m.unsupported.append(f"MKAEROZ METHOD {case.extra['method']} (ZAERO's thickness methods)")
     w = write_deck(m, md, out, sid=case.sid if case else None)
     return ImportResult(m, md, w)
