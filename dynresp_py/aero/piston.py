@@ -49,6 +49,14 @@ from .base import as_k_array
 POOR_BELOW_MACH = 1.5
 """Below this Mach number piston theory is poor (it needs M^2 >> 1 or (M k)^2 >> 1)."""
 
+MACHCORR_OMEGA_LIMIT = 0.3
+"""The largest linear-theory frequency parameter ``k M^2 / (M^2 - 1)`` (``k = omega REFC / (2 V)``)
+for which the Mach correction (MACHCORR YES, the low-frequency limit of linearized supersonic
+theory) is used without a warning. Against that theory (flat plate, pitch and plunge,
+tests/test_piston_mk.py) the corrected form's error grows about in proportion to this parameter
+(19 %, 8 %, 3.5 % at 0.3 for M = 1.3, 2, 3) and passes the uncorrected form's between 0.3 and 0.6:
+at high frequency linear theory tends back to ``F1 = 1``."""
+
 THICKNESS_LIMIT = 0.5
 """The largest surface Mach number ``M |t'|`` for which the third-order series is used without a
 warning: there the series' pressure derivative departs from the isentropic one by about 3 %
@@ -282,6 +290,34 @@ def _common_warnings(mach: float) -> list[str]:
     return []
 
 
+def frequency_parameter(k: np.ndarray | float, mach: float) -> np.ndarray:
+    """Linear supersonic theory's frequency parameter ``k M^2 / (M^2 - 1)`` (Garrick and Rubinow's
+    ``omega-bar``, semichord based: ``k = omega REFC / (2 V)``); dimensionless, M > 1."""
+    return np.asarray(k, dtype=float) * mach * mach / (mach * mach - 1.0)
+
+
+def machcorr_warnings(structure: Any, deck: Any, mach: float, machcorr: bool) -> list[str]:
+    """With the Mach correction, a warning naming the modes whose reduced frequency at AERO V puts
+    ``k M^2 / (M^2 - 1)`` above :data:`MACHCORR_OMEGA_LIMIT` (the modes' uncoupled frequencies
+    ``sqrt(eig(GK, GM))``; AERO V is the lowest airspeed of a flutter sweep, so the largest k)."""
+    ac = deck.one("AERO")
+    if not machcorr or ac is None or not ac["V"] or not ac["REFC"] or getattr(structure, "GM", None) is None:
+        return []
+    from scipy.linalg import eigh
+
+    lam = eigh(np.asarray(structure.GK, dtype=float), np.asarray(structure.GM, dtype=float), eigvals_only=True)
+    f = np.sqrt(np.clip(lam, 0.0, None)) / (2.0 * np.pi)
+    k = 2.0 * np.pi * f * float(ac["REFC"]) / (2.0 * float(ac["V"]))
+    om = frequency_parameter(k, mach)
+    bad = np.flatnonzero(om > MACHCORR_OMEGA_LIMIT)
+    if bad.size == 0:
+        return []
+    return [f"PISTON MACHCORR YES: the Mach correction M / sqrt(M^2 - 1) is a low-frequency result; at AERO V = "
+            f"{float(ac['V']):g} the in-vacuo modes from {f[bad[0]]:.4g} Hz reach k M^2 / (M^2 - 1) = "
+            f"{om[bad[-1]]:.2f} > {MACHCORR_OMEGA_LIMIT:g}, where linear theory tends back to uncorrected piston "
+            "theory (MACHCORR NO is then the better choice)"]
+
+
 def uses(deck: Any, kind: str) -> bool:
     """True when the deck's PISTON card applies to ``kind`` (``CAERO1`` or ``STRIPTH``)."""
     pc = deck.one("PISTON")
@@ -297,7 +333,7 @@ def box_aero_from_deck(deck: Any, structure: Any) -> PistonAero:
     problem, dlm_warns = problem_from_deck(deck, structure)
     warns = [w for w in dlm_warns if "have no spline" in w]
     warns = [w.replace("doublet-lattice boxes", "piston-theory boxes") for w in warns]
-    warns += _common_warnings(mach)
+    warns += _common_warnings(mach) + machcorr_warnings(structure, deck, mach, corr)
     surfaces = surfaces_from_deck(deck)
     th = _thicknesses(deck, "CAERO1", {s.eid for _, s in surfaces}, order, warns)
     _check_slopes(th, mach, "CAERO1", warns)
@@ -325,7 +361,7 @@ def strip_aero_from_deck(deck: Any, structure: Any) -> PistonAero:
     ac = deck.one("AERO")
     refc = float(ac["REFC"])
     cards = deck.all("STRIPTH")
-    warns = _common_warnings(mach)
+    warns = _common_warnings(mach) + machcorr_warnings(structure, deck, mach, corr)
     th = _thicknesses(deck, "STRIPTH", {c["SID"] for c in cards}, order, warns)
     _check_slopes(th, mach, "STRIPTH", warns)
     n = structure.n
@@ -366,7 +402,8 @@ def refuse_supersonic_dlm(deck: Any) -> None:
 
 
 __all__ = [
-    "PistonAero", "Thickness", "box_aero_from_deck", "box_matrices", "linear_factor",
+    "PistonAero", "Thickness", "box_aero_from_deck", "box_matrices", "frequency_parameter", "linear_factor",
+    "machcorr_warnings",
     "pressure_factor", "refuse_supersonic_dlm", "strip_aero_from_deck", "strip_matrices",
     "thickness_from_card", "uses",
 ]
