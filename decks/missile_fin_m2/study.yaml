@@ -1,0 +1,16 @@
+# Flutter speed against the impulse amplitude at Mach 2 (piston strips), softening actuator.
+# dynresp sweep decks/missile_fin_m2/study.yaml   (make_decks.py writes this file)
+deck: fin_softening.dat
+series:
+  - name: "softening, Mach 2"
+    deck: fin_softening.dat
+grid:
+  DFORCE.1.SCALE: [0.05, 0.1, 0.2, 0.3, 0.4, 0.6, 0.8, 1.2, 1.6, 2.4, 3.2]
+boundary:
+  field: AERO.V
+  low: 100.0
+  high: 700.0
+  tol: 10.0
+  unstable: [divergent]
+jobs: 2
+output: study.h5
