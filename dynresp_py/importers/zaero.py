@@ -8,9 +8,13 @@ airspeeds at one Mach: p-k) and TABDMP1. The modes come from Nastran's printed o
 the executive control's ``ASSIGN FEM=job.f06`` (grids from its sorted bulk-data echo) unless
 ``modes`` is given.
 
-Without an equivalent here, listed in the report: BODY7 bodies, supersonic ZONA7 (Mach >= 1),
-ZONA7U thickness effects (the PAFOIL7 / AEFACT thickness and camber are kept in
-``ImportedModel.thickness`` for a later piston-theory step), FIXMACH / FIXMATM.
+Supersonic subcases (Mach >= 1) go onto piston theory (docs/piston.md), as the import report
+says: ZONA7 (MKAEROZ METHOD 0) -> first order (``PISTON,1``), ZONA7U (METHOD 2) -> third order
+with each CAERO7's PAFOIL7 half-thickness (ITAX / ITHR / ITHT lists kept in
+``ImportedModel.thickness``, written as PTHICK + AEFACT; camber and nose radii unused).
+
+Without an equivalent here, listed in the report: BODY7 bodies, other MKAEROZ methods, FIXMACH /
+FIXMATM.
 """
 
 from __future__ import annotations
