@@ -124,3 +124,15 @@ def test_m13_piston_lies_far_above_zona7(tmp_path: Path) -> None:
     vc, _ = flutter_point(variant(d1, "n1c", machcorr=True))
     # measured: +80 % (first order), +45 % (Mach-corrected): unconservative by far
     assert v1 / ZONA7_M13[0] > 1.6 and vc / ZONA7_M13[0] > 1.3, (v1, vc)
+
+
+def test_missing_airfoil_list_is_exit_2(tmp_path: Path) -> None:
+    need(M30)
+    job = tmp_path / "ha145g.inp"
+    text = (M30 / "ha145g.inp").read_text(encoding="latin-1")
+    job.write_text(re.sub(r"(?m)^AEFACT  102 .*$", "", text))
+    (tmp_path / "ha145g.f06").symlink_to(M30 / "ha145g.f06")
+    r = CliRunner().invoke(import_group, ["zaero", str(job), "--subcase", "2", "-o", str(tmp_path / "z.dat")])
+    assert r.exit_code == 2, r.output
+    assert "AEFACT 102 is not defined" in r.output and "PAFOIL7" in r.output and "ITHR" in r.output
+    assert "Traceback" not in r.output and not (tmp_path / "z.dat").exists()

@@ -301,9 +301,11 @@ def _map_piston(m: ImportedModel, case: FlutterCase) -> None:
                 m.notes.append(f"CAERO7 {p.eid} has no PAFOIL7: a flat plate for third-order piston theory")
                 continue
             x, tr, tt = af["ITAX"][1], af["ITHR"][1], af["ITHT"][1] or af["ITHR"][1]
-            if x is None or tr is None:
-                raise DeckError(f"PAFOIL7 of CAERO7 {p.eid}: AEFACT {abs(af['ITAX'][0])} or {af['ITHR'][0]} is not "
-                                "defined", file=af["where"][0], line=af["where"][1], card="PAFOIL7", field="ITAX")
+            for key, val in (("ITAX", x), ("ITHR", tr)):
+                if val is None:
+                    raise DeckError(f"AEFACT {abs(af[key][0])} is not defined (the airfoil of CAERO7 {p.eid}, "
+                                    "needed for ZONA7U -> third-order piston theory)", file=af["where"][0],
+                                    line=af["where"][1], card="PAFOIL7", field=key)
             thick[p.eid] = (list(x), list(tr), list(tt))
             cam = [v for k in ("ICAMR", "ICAMT") for v in (af[k][1] or [])]
             if any(abs(v) > 0 for v in cam) or af["RADR"] or af["RADT"]:
