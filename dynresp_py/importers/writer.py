@@ -253,7 +253,10 @@ def _main_lines(m: ImportedModel, base: str, case: FlutterCase | None, mach: flo
     D = [f"$ Imported by dynresp import from {os.path.basename(m.source)}", f"$ units: {m.units}",
          f"INCLUDE '{stem}_structure.inc'"]
     if m.panels:
-        if supersonic:
+        if supersonic and "piston" in m.extra:
+            D.append(f"INCLUDE '{stem}_aero.inc'")
+            D.extend(piston_cards(m.extra["piston"], res))
+        elif supersonic:
             D.append(f"$ INCLUDE '{stem}_aero.inc'  (Mach {mach}: the doublet lattice is subsonic; the aero "
                      "cards are translated but not used)")
             res.notes.append(f"Mach {mach} >= 1: the doublet-lattice aerodynamics here are subsonic; the panels "
@@ -304,7 +307,8 @@ def _flutter_cards(m: ImportedModel, case: FlutterCase | None, mach: float, refc
     points (DENS = density ratios to AERO's RHO, Nastran's RHOREF), K / KE with LIST K (reduced
     frequencies); without a case (or supersonic panels) only AERO."""
     D: list[str] = []
-    if case is not None and case.method in ("PK", "PKNL", "PKS", "PKNLS") and not (supersonic and m.panels):
+    no_aero = supersonic and bool(m.panels) and "piston" not in m.extra   # supersonic panels need piston theory
+    if case is not None and case.method in ("PK", "PKNL", "PKS", "PKNLS") and not no_aero:
         vels = [abs(v) for v in case.velocity]
         pknl = case.method.startswith("PKNL") and len(case.density) == len(vels)
         rho = (m.rhoref or case.density[0]) if pknl else case.density[0]
@@ -320,7 +324,7 @@ def _flutter_cards(m: ImportedModel, case: FlutterCase | None, mach: float, refc
             D.append(f"FLUTTER,{case.sid},PK,{case.sid}" + (f",{nv}" if nv else ""))
             D.append(f"FLFACT,{case.sid}," + ",".join(num(v) for v in vels))
         res.cards.update({"AERO": 1, "FLUTTER": 1, "FLFACT": 3 if pknl else 1})
-    elif case is not None and case.method in ("K", "KE") and case.rfreq and not (supersonic and m.panels):
+    elif case is not None and case.method in ("K", "KE") and case.rfreq and not no_aero:
         D.append(f"AERO,0,{num(m.velocity or 1.0)},{num(case.density[0])},{num(refc)},{num(mach)}")
         nv = str(case.nvalue) if case.nvalue else ""
         D.append(f"FLUTTER,{case.sid},{case.method},{case.sid},{nv},,,,K")   # LIST K: reduced frequencies
@@ -332,6 +336,22 @@ def _flutter_cards(m: ImportedModel, case: FlutterCase | None, mach: float, refc
         D.append(f"AERO,0,{num(v)},{num(rho)},{num(refc)},{num(mach if mach < 1 else 0.0)}")
         res.cards["AERO"] += 1
     return D
+
+
+def piston_cards(piston: dict, res: Written) -> list[str]:
+    """PISTON (``order``, no Mach correction, GAMMA 1.4, on the CAERO1 boxes) and, for order 3, one
+    PTHICK with its three AEFACT lists (stations, root and tip half-thickness, percent chord) per
+    CAERO1 id of ``piston["thickness"]`` (AEFACT ids 95000/96000/97000 + the CAERO1 id)."""
+    out = [f"PISTON,{piston['order']},NO,1.4,CAERO1"]
+    res.cards["PISTON"] += 1
+    for eid, (x, tr, tt) in sorted(piston.get("thickness", {}).items()):
+        ids = (95000 + eid, 96000 + eid, 97000 + eid)
+        out.append(f"PTHICK,{eid},{ids[0]},{ids[1]},{ids[2]}")
+        for i, vals in zip(ids, (x, tr, tt), strict=True):
+            out.append(f"AEFACT,{i}," + ",".join(num(v) for v in vals))
+        res.cards["PTHICK"] += 1
+        res.cards["AEFACT"] += 3
+    return out
 
 
 def _choose_case(m: ImportedModel, sid: int | None, res: Written) -> FlutterCase | None:
