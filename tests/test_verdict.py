@@ -352,3 +352,13 @@ def test_freeplay_lco_below_flutter_matches_a_direct_integration(tmp_path: Path)
           f"{e1 / a_ref:.2e} at DT, {e2 / a_ref:.2e} at DT/2")
     assert e2 < e1 / 3
     assert e1 <= 3 * abs(a1 - a2)
+
+
+def test_a_slowing_decay_is_still_decaying() -> None:
+    """A hysteretic decay: fast while the sliders slip, then slower on the aerodynamic damping alone
+    (the decay rate falls by a factor 5 half-way); the envelope falls by more than e^-5 over the zone.
+    The slowing must not be taken for a saturation onto a limit cycle."""
+    t_knee = T0 + 0.5 * (T1 - T0)
+    logA = np.where(T < t_knee, -0.8 * (T - T0), -0.8 * (t_knee - T0) - 0.16 * (T - t_knee))
+    v = verdict(np.exp(logA) * np.sin(W * T))
+    assert v["status"] == "decaying", v["reason"]

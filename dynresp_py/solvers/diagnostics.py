@@ -487,6 +487,8 @@ def _saturation(z: _Zone, fit: _Fit) -> _Fit:
         saturating = sgn * s1 > 0 and drop > max(q1, q2) * math.hypot(e1, e2) and sgn * s2 < 0.5 * sgn * s1
     if not (bounded or saturating):
         return fit
+    if sgn < 0 and second is not None and _falls_on(z, t0, fit.k, second, float(z.t[-1]) - mid):
+        return fit  # a slowing decay that still falls, by more than half over the zone, is a decay
     what = "bounded (the last quarter within the earlier range)" if bounded else "saturating"
     late = _block_means(z, mid, fit.k, 4)
     cyc = (float(z.t[-1]) + z.dt - mid) * z.f
@@ -503,6 +505,17 @@ def _saturation(z: _Zone, fit: _Fit) -> _Fit:
     out.need = need
     return out
 
+
+
+def _falls_on(z: _Zone, t0: float, k: int, second: tuple[float, float, float], span2: float) -> bool:
+    """Is a decay that slows down still a decay? Its second half falls significantly (the upper
+    confidence bound of sigma below 0, materially over that half) and its last quarter's mean
+    envelope lies below half the first quarter's (a modulated LCO stays within its range)."""
+    s2, e2, q2 = second
+    if (s2 + q2 * e2) * span2 >= -G_MATERIAL:
+        return False
+    means = _block_means(z, t0, k, 4)
+    return means is not None and float(means[0][-1] - means[0][0]) < -math.log(2.0)
 
 def _replace(fit: _Fit, status: str, note: str) -> _Fit:
     return _Fit(status, fit.sigma, fit.se, fit.cycles, fit.t_fit, fit.span, fit.tq, fit.k, note)
