@@ -205,7 +205,8 @@ def test_registry_dispatch() -> None:
     goes through it (SLIDER and FREEPLAY against the functions themselves: the wiring)."""
     from dynresp_py.nonlinear.kinds import DESCRIBED, KINDS, node_df
 
-    assert set(DESCRIBED) == {n for n, k in KINDS.items() if k.nonlinear}
+    sources = {"SIGNAL"}   # a commanded signal has no input, so no describing function
+    assert set(DESCRIBED) == {n for n, k in KINDS.items() if k.nonlinear} - sources
     assert KINDS["GAIN"].describing is not None
     K, F = np.array([10.0, 5.0]), np.array([0.1, 0.3])
     np.testing.assert_array_equal(node_df("SLIDER", {"K": K, "F": F}, [0.02, 0.2]), slider_df(K, F, [0.02, 0.2]))

@@ -134,7 +134,8 @@ def _run_many(runner: Any, items: list[tuple[str, str, str, dict[str, Any]]],
             out.append(RunRecord.failure(series, label, ov, _error_text(g), wall))
         else:
             out.append(RunRecord(series, label, ov, str(g.status), float(g.peak), wall,
-                                 sensors=dict(getattr(g, "sensors", {}) or {})))
+                                 sensors=dict(getattr(g, "sensors", {}) or {}),
+                                 amplitude=float(getattr(g, "amplitude", math.nan))))
     return out
 
 
