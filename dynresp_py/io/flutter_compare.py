@@ -9,6 +9,8 @@ this project's value divided by ln 2 (:func:`nastran_damping`). Oscillatory root
 
 Roots are paired by number: Nastran's POINT i with root i (both ordered by in-vacuo frequency).
 The abscissa of a comparison is the density for PKNL results (an altitude sweep), else the airspeed.
+
+Layer 6 (tests/test_layers.py): imported within ``io`` and by the package root and the layers above.
 """
 
 from __future__ import annotations

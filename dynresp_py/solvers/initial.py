@@ -20,6 +20,8 @@ s' = 0 at t0; ``a = 40 / window length``, so s has vanished at the window's end)
 samples, exact, through their own DFT) plus the remainder ``A^-1 F - q0 S - v0 S_v`` (S, S_v
 the continuous transforms), continuous in value and slope at t0, whose band-limited samples
 converge at second order in DT (docs/excitation.md).
+
+Layer 5 (tests/test_layers.py): imported within ``solvers`` and by io and the layers above.
 """
 
 from __future__ import annotations

@@ -5,6 +5,8 @@ is solved once (no iteration): each root gives omega, the structural damping g n
 motion, and its own airspeed ``V = omega L / k``. Roots are numbered by frequency at the first k and
 followed down the list by eigenvector correlation (one-to-one assignment). KE is Nastran's K method
 without eigenvectors and damping matrix; here both are the same equations (GC is not used).
+
+Layer 5 (tests/test_layers.py): imported within ``solvers`` and by io and the layers above.
 """
 
 from __future__ import annotations

@@ -6,6 +6,8 @@ PKNL reads its three FLFACT lists). Each root is continued from its value at the
 even where density and airspeed change together. Crossings of g through zero are located along
 the list: between points i and i+1 the flight condition is the linear interpolation of both
 density and airspeed, refined like the airspeed crossings of :mod:`.analysis`.
+
+Layer 5 (tests/test_layers.py): imported within ``solvers`` and by io and the layers above.
 """
 
 from __future__ import annotations
