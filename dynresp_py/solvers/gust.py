@@ -14,8 +14,7 @@ import numpy as np
 import scipy.fft as sfft
 
 from ..model.model import Model
-
-CHUNK_BYTES = 64 * 2**20
+from .dynamic import solve_dynamic
 
 
 def gust_force_spectrum(model: Model, omega: np.ndarray) -> np.ndarray:
@@ -29,15 +28,4 @@ def gust_force_spectrum(model: Model, omega: np.ndarray) -> np.ndarray:
 
 def gust_response(model: Model, omega: np.ndarray) -> np.ndarray:
     """Modal response spectrum ``A^-1 F_g`` (nf, n) complex to the deck's gust (same FFT grid as the block)."""
-    st, n = model.structure, model.n
-    F = gust_force_spectrum(model, omega)
-    out = np.empty_like(F)
-    chunk = max(16, int(CHUNK_BYTES // (16 * n * n * 3)))
-    aero = model.aero if (model.aero is not None and model.q > 0.0) else None
-    for i0 in range(0, omega.size, chunk):
-        om = omega[i0:i0 + chunk]
-        A = -(om**2)[:, None, None] * st.GM + 1j * om[:, None, None] * st.GC + st.GK
-        if aero is not None:
-            A = A - model.q * aero.q_matrix(om * model.refc / (2.0 * model.velocity))
-        out[i0:i0 + chunk] = np.linalg.solve(A, F[i0:i0 + chunk, :, None])[..., 0]
-    return out
+    return solve_dynamic(model, omega, gust_force_spectrum(model, omega))

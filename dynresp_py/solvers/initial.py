@@ -29,8 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..model.model import Model
-
-CHUNK_BYTES = 64 * 2**20
+from .dynamic import solve_dynamic
 
 
 def initial_force_spectrum(model: Model, omega: np.ndarray) -> np.ndarray:
@@ -65,16 +64,6 @@ def jump_correction(model: Model, omega: np.ndarray) -> np.ndarray:
 def initial_response(model: Model, omega: np.ndarray) -> np.ndarray:
     """Modal response spectrum (nf, n) complex to the MODEIC initial conditions: ``A^-1 F_ic`` with the
     displacement jump taken exactly (:func:`jump_correction`)."""
-    st, n = model.structure, model.n
-    F = initial_force_spectrum(model, omega)
-    out = np.empty_like(F)
-    chunk = max(16, int(CHUNK_BYTES // (16 * n * n * 3)))
-    aero = model.aero if (model.aero is not None and model.q > 0.0) else None
-    for i0 in range(0, omega.size, chunk):
-        om = omega[i0:i0 + chunk]
-        A = -(om**2)[:, None, None] * st.GM + 1j * om[:, None, None] * st.GC + st.GK
-        if aero is not None:
-            A = A - model.q * aero.q_matrix(om * model.refc / (2.0 * model.velocity))
-        out[i0:i0 + chunk] = np.linalg.solve(A, F[i0:i0 + chunk, :, None])[..., 0]
+    out = solve_dynamic(model, omega, initial_force_spectrum(model, omega))
     out += jump_correction(model, omega)
     return out
