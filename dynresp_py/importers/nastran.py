@@ -147,15 +147,7 @@ def _aero(m: ImportedModel, by: dict[str, list[RawCard]], systems: dict[int, Coo
             raise f.error(6, "NCHORD and LCHORD are both blank: the chordwise division is undefined")
         m.panels.append(Panel(f.int(2), p1, x12, p4, x43, nspan, nchord, lspan, lchord))
         m.converted["CAERO1"] += 1
-    for c in by.get("AEFACT", []):
-        f = F(c)
-        m.aefact[f.int(2)] = f.reals_from(3)
-        m.converted["AEFACT"] += 1
-    for c in by.get("SET1", []):
-        f = F(c)
-        m.sets[f.int(2)] = f.ints_thru(3)
-        m.where[f"SET1 {f.int(2)}"] = (c.file, c.line)
-        m.converted["SET1"] += 1
+    read_lists(m, by)
     for c in by.get("SPLINE1", []):
         f = F(c)
         meth = f.word(8, "IPS")
@@ -189,6 +181,19 @@ def _aero(m: ImportedModel, by: dict[str, list[RawCard]], systems: dict[int, Coo
             m.mkaero.append(([vals[i]], [vals[i + 1]]))
         m.converted["MKAERO2"] += 1
 
+
+
+def read_lists(m: ImportedModel, by: dict[str, list[RawCard]]) -> None:
+    """AEFACT lists and SET1 grid sets (the same cards in Nastran and ZAERO bulk data)."""
+    for c in by.get("AEFACT", []):
+        f = F(c)
+        m.aefact[f.int(2)] = f.reals_from(3)
+        m.converted["AEFACT"] += 1
+    for c in by.get("SET1", []):
+        f = F(c)
+        m.sets[f.int(2)] = f.ints_thru(3)
+        m.where[f"SET1 {f.int(2)}"] = (c.file, c.line)
+        m.converted["SET1"] += 1
 
 def _usage(f: F, pos: int) -> str:
     """A spline's USAGE field (BOTH, FORCE or DISP; blank: BOTH)."""

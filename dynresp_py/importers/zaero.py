@@ -31,7 +31,7 @@ from ..errors import DeckError
 from .api import ImportResult, finish_modes, read_modes
 from .fields import F
 from .model import FlutterCase, ImportedModel, Panel, Spline
-from .nastran import model_from_cards
+from .nastran import model_from_cards, read_lists
 from .writer import write_deck
 
 ZAERO_USED = {"AEROZ", "CAERO7", "PANLST1", "PANLST2", "PANLST3", "SPLINE1", "SPLINE2", "SET1", "MKAEROZ",
@@ -130,15 +130,7 @@ def read_zaero(path: str) -> ImportedModel:
 
 def _read_reference(m: ImportedModel, by: dict[str, list[RawCard]]) -> None:
     """AEFACT lists, SET1 grid sets and AEROZ (reference lengths, symmetry, units)."""
-    for c in by.get("AEFACT", []):
-        f = F(c)
-        m.aefact[f.int(2)] = f.reals_from(3)
-        m.converted["AEFACT"] += 1
-    for c in by.get("SET1", []):
-        f = F(c)
-        m.sets[f.int(2)] = f.ints_thru(3)
-        m.where[f"SET1 {f.int(2)}"] = (c.file, c.line)
-        m.converted["SET1"] += 1
+    read_lists(m, by)
     for c in by.get("AEROZ", []):
         f = F(c)
         m.symxz = 1 if (f.word(3) or "NO") == "YES" else 0
