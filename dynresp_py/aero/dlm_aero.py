@@ -184,17 +184,22 @@ def _spline_boxes(sp: Any, caero: dict[int, Any], index: dict[int, int]) -> tupl
     return b1, b2, np.array([index[b] for b in range(b1, b2 + 1)]), s
 
 
-def _spline1_grids(deck: Any, sp: Any, grids: dict[int, Any], structure: Any, normal: np.ndarray
-                   ) -> tuple[np.ndarray, np.ndarray]:
-    """The SET1 grids of a SPLINE1: positions (ng, 3) and their displacement normal to the surface
-    in every mode (ng, n), from the PHI rows of the components along the normal."""
+
+def _spline_set(deck: Any, sp: Any) -> tuple[Any, list[int]]:
+    """A spline's SET1 card (field SETG) and its grid ids; a DeckError at the spline or the SET1."""
     set1 = deck.find("SET1", sp["SETG"])
     if set1 is None:
         raise sp.error("SETG", f"SET1 {sp['SETG']} does not exist")
     try:
-        gids = set1_ids(set1.values)
+        return set1, set1_ids(set1.values)
     except ValueError as e:
         raise set1.error(None, str(e)) from None
+
+def _spline1_grids(deck: Any, sp: Any, grids: dict[int, Any], structure: Any, normal: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """The SET1 grids of a SPLINE1: positions (ng, 3) and their displacement normal to the surface
+    in every mode (ng, n), from the PHI rows of the components along the normal."""
+    set1, gids = _spline_set(deck, sp)
     comps = [c for c in (1, 2, 3) if abs(normal[c - 1]) > 1e-12]
     xyz = np.empty((len(gids), 3))
     w = np.zeros((len(gids), structure.n))
@@ -252,13 +257,7 @@ def _spline2_grids(deck: Any, sp: Any, grids: dict[int, Any], structure: Any, no
                    ex: np.ndarray, ey: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The SET1 grids of a SPLINE2: positions (ng, 3) and the beam data (3 ng, n) of every mode,
     ``[w; theta_x; theta_y]`` from the PHI rows 1-3 (along the normal) and 4-6 (about x, y)."""
-    set1 = deck.find("SET1", sp["SETG"])
-    if set1 is None:
-        raise sp.error("SETG", f"SET1 {sp['SETG']} does not exist")
-    try:
-        gids = set1_ids(set1.values)
-    except ValueError as e:
-        raise set1.error(None, str(e)) from None
+    set1, gids = _spline_set(deck, sp)
     ng, n = len(gids), structure.n
     xyz = np.empty((ng, 3))
     data = np.zeros((3 * ng, n))

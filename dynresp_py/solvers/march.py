@@ -209,12 +209,7 @@ def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: f
             state["stop"] = stop
 
     def spectrum(L: int) -> np.ndarray:
-        if L not in cache:
-            hl = np.zeros((L, ns, na))
-            m = min(L, N)
-            hl[:m] = h[:m]
-            cache[L] = np.fft.rfft(hl, axis=0)
-        return cache[L]
+        return _h_spectrum(h, L, cache)
 
     def solve(lo: int, hi: int) -> None:
         if lo >= N or state["stop"] >= 0:
@@ -244,6 +239,18 @@ def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: f
 
 
 
+
+
+def _h_spectrum(h: np.ndarray, L: int, cache: dict[int, np.ndarray]) -> np.ndarray:
+    """The rfft of the impulse responses h (N, ns, na), cut or zero-padded to length L, kept in
+    ``cache`` per length (the linear block's ``spectra``: shared by every run on the block)."""
+    if L not in cache:
+        N, ns, na = h.shape
+        hl = np.zeros((L, ns, na))
+        m = min(L, N)
+        hl[:m] = h[:m]
+        cache[L] = np.fft.rfft(hl, axis=0)
+    return cache[L]
 
 def _add_history(hist: np.ndarray, Hs: np.ndarray, u: np.ndarray, lo: int, mid: int, hi: int) -> None:
     """Add the convolution of the inputs ``u[lo:mid]`` with h (spectrum ``Hs`` of length hi - lo) to the
@@ -359,12 +366,7 @@ def march_batch(yls: list[np.ndarray], h: np.ndarray, progs: list[Program], time
         top *= 2
 
     def spectrum(L: int) -> np.ndarray:
-        if L not in cache:
-            hl = np.zeros((L, ns, na))
-            m = min(L, N)
-            hl[:m] = h[:m]
-            cache[L] = np.fft.rfft(hl, axis=0)
-        return cache[L]
+        return _h_spectrum(h, L, cache)
 
     def solve(lo: int, hi: int) -> None:
         live = [r for r in runs if r.stop < 0]
