@@ -87,3 +87,17 @@ def test_zaero_without_modes_is_exit_2(tmp_path: Path) -> None:
     job.write_text(re.sub(r"(?m)^ASSIGN FEM.*$", "", text))
     r = CliRunner().invoke(import_group, ["zaero", str(job), "-o", str(tmp_path / "z.dat")])
     assert r.exit_code == 2 and "no --modes and no ASSIGN FEM" in r.output
+
+
+def test_assign_matrix_is_listed_not_dropped(tmp_path: Path) -> None:
+    """An ASSIGN MATRIX statement (ZAERO's external matrix files) is named in the report as not read."""
+    need(M13)
+    text = (M13 / "ha145fb.inp").read_text(encoding="latin-1")
+    job = tmp_path / "ha145fb.inp"
+    job.write_text(re.sub(r"(?m)^(ASSIGN FEM.*)$", r"\1\nASSIGN MATRIX=kgh.dat, MANAME=KGH, MFORM=DIAG", text,
+                          count=1))
+    (tmp_path / "ha145fb.f06").symlink_to(M13 / "ha145fb.f06")
+    r = CliRunner().invoke(import_group, ["zaero", str(job), "-o", str(tmp_path / "z.dat")])
+    assert r.exit_code == 0, r.output
+    line = next(ln for ln in r.output.splitlines() if "ASSIGN MATRIX=kgh.dat" in ln)
+    assert line.startswith("no equivalent here:") and "not read" in line

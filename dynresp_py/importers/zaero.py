@@ -59,6 +59,16 @@ def assign_fem(path: str) -> tuple[str | None, str | None, int]:
     return None, None, 0
 
 
+def assign_matrices(path: str) -> list[tuple[str, int]]:
+    """``(statement, line)`` of every ``ASSIGN MATRIX=...`` of the executive control (not read: the
+    layout of ZAERO's matrix files is not documented in any source available here)."""
+    out = []
+    for i, ln in enumerate(_exec_text(path).splitlines(), start=1):
+        if re.match(r"\s*ASSIGN\s+MATRIX\s*=", ln, re.IGNORECASE):
+            out.append((" ".join(ln.split()), i))
+    return out
+
+
 def subcase_flutter(path: str) -> dict[int, int]:
     """Case control: subcase number -> FLUTTER set id."""
     out: dict[int, int] = {}
@@ -333,6 +343,9 @@ def import_zaero(job: str, out: str, modes: str | None = None, subcase: int | No
     """``dynresp import zaero``: translate ``job`` and write the deck ``out`` (see the module docstring)."""
     m = read_zaero(job)
     fem, form, line = assign_fem(job)
+    for stmt, ln in assign_matrices(job):
+        m.unsupported.append(f"{stmt} (line {ln}): ZAERO matrix files are not read; add the matrices "
+                             "to the deck as GMASS / GSTIF / GDAMP cards (docs/from-nastran.md)")
     mpath = modes
     if mpath is None:
         if fem is None:
