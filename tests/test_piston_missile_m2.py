@@ -31,3 +31,17 @@ def test_linear_fin_does_not_flutter_at_mach_2_but_the_softened_hinge_does() -> 
     assert v == pytest.approx(196.6, rel=2e-3) and f == pytest.approx(53.95, rel=2e-3)   # regression
     stiffer = flutter(str(HERE / "flutter_hinge.dat"), overrides={"CELAS2.902.K": 42.0 - 0.6})
     assert stiffer.crossings[0][0] == pytest.approx(432.6, rel=2e-3)                    # regression
+
+
+def test_static_moment_lowers_the_threshold_impulse_at_mach_2() -> None:
+    """docs/piston.md's study at Mach 2: a 0.4 N m impulse leaves the softening fin stable even at
+    700 m/s, while under the 0.8 M0 static hinge moment the same impulse flutters above about 330 m/s
+    (boundary 325-334 m/s in decks/missile_fin_m2/study.csv): runs on both sides of it."""
+    import dynresp_py as dr
+
+    def status(deck: str, v: float) -> str:
+        return dr.run(dr.load_deck(HERE / deck, {"AERO.V": v, "DFORCE.1.SCALE": 0.4})).status
+
+    assert status("fin_softening.dat", 700.0) == "decaying"
+    assert status("fin_preload080.dat", 300.0) == "decaying"
+    assert status("fin_preload080.dat", 360.0) == "divergent"

@@ -6,13 +6,15 @@
 * ``plant.inc``: ``../missile_fin/plant.inc`` with AERO MACH 2.0 and ``PISTON,1,NO,1.4,STRIPTH``
   (the strips' geometry, elastic axes and widths unchanged; the fins' hinge line is 0.3 semichords
   ahead of mid-chord, the wings' elastic axis 0.2);
-* ``fin_linear.dat``, ``fin_softening.dat``: the linear actuator (GAIN k0 = 60 Nm/rad) and the
-  softening one (the NLGAIN fit of ``../missile_fin``);
+* ``fin_linear.dat``, ``fin_softening.dat``, ``fin_hysteresis.dat``, ``fin_preload016.dat``,
+  ``fin_preload080.dat``: the five actuator cases of ``../missile_fin`` (linear GAIN k0 = 60 Nm/rad,
+  the softening NLGAIN fit, softening + Maxwell-slip hysteresis, and the hysteretic actuator under a
+  static hinge moment of 0.16 M0 and 0.8 M0), unchanged but for the plant;
 * ``flutter.dat``: linear p-k flutter of the fixed structure (actuator stiffness k0, CELAS2 902
   59.4 on top of the modes' 0.6) from 100 to 1500 m/s at sea level;
 * ``flutter_hinge.dat``: the same with the hinge stiffness KH (CELAS2 902 = KH - 0.6) as the
   only change: the softened actuator (``--set CELAS2.902.K=...``);
-* ``study.yaml``: flutter speed against the impulse amplitude, softening actuator, Mach 2.
+* ``study.yaml``: flutter speed against the impulse amplitude, the five cases, Mach 2.
 
 The Mach number is held at 2 while the airspeed varies (non-matched, as the subsonic study holds
 Mach 0): at sea level M = 2 is 681 m/s.
@@ -58,13 +60,15 @@ def case(src: str) -> str:
     return f"$ Mach {MACH}, first-order piston strips (decks/missile_fin_m2/make_decks.py)\n" + text
 
 
-STUDY = """# Flutter speed against the impulse amplitude at Mach 2 (piston strips), softening actuator.
+CASES = ["fin_linear.dat", "fin_softening.dat", "fin_hysteresis.dat", "fin_preload016.dat", "fin_preload080.dat"]
+SERIES = [("linear", "fin_linear.dat"), ("softening", "fin_softening.dat"),
+          ("softening + hysteresis", "fin_hysteresis.dat"), ("hysteresis, 0.16 M0", "fin_preload016.dat"),
+          ("hysteresis, 0.8 M0", "fin_preload080.dat")]
+STUDY = """# Flutter speed against the impulse amplitude at Mach 2 (piston strips), all cases.
 # dynresp sweep decks/missile_fin_m2/study.yaml   (make_decks.py writes this file)
 deck: fin_softening.dat
 series:
-  - name: "softening, Mach 2"
-    deck: fin_softening.dat
-grid:
+{series}grid:
   DFORCE.1.SCALE: {amps}
 boundary:
   field: AERO.V
@@ -79,9 +83,9 @@ output: study.h5
 
 def main(out: Path = HERE) -> None:
     out = Path(out)
-    files = {"plant.inc": plant(), "fin_linear.dat": case("fin_linear.dat"),
-             "fin_softening.dat": case("fin_softening.dat"), "flutter.dat": flutter(None),
-             "flutter_hinge.dat": flutter(30.0), "study.yaml": STUDY.format(amps=AMPLITUDES)}
+    series = "".join(f'  - name: "{name}, Mach {MACH:g}"\n    deck: {deck}\n' for name, deck in SERIES)
+    files = {"plant.inc": plant(), **{c: case(c) for c in CASES}, "flutter.dat": flutter(None),
+             "flutter_hinge.dat": flutter(30.0), "study.yaml": STUDY.format(amps=AMPLITUDES, series=series)}
     for name, text in files.items():
         (out / name).write_text(text)
 
