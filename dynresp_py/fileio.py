@@ -18,11 +18,22 @@ from collections.abc import Iterator
 
 import h5py
 
+_DIGESTS: dict[tuple, str] = {}
+
 
 def file_digest(path: str | os.PathLike[str]) -> str:
-    """A hash of a file's bytes (what a cache keyed on a file's content compares; raises OSError)."""
-    with open(path, "rb") as fh:
-        return hashlib.blake2b(fh.read(), digest_size=16).hexdigest()
+    """A hash of a file's bytes (what a cache keyed on a file's content compares; raises OSError).
+
+    The hash is remembered per (path, inode, size, modification time in ns): a file that is not
+    rewritten is hashed once per process (a study reads the same Q table for every run)."""
+    st = os.stat(path)
+    sig = (os.path.abspath(path), st.st_ino, st.st_size, st.st_mtime_ns)
+    if sig not in _DIGESTS:
+        if len(_DIGESTS) > 256:
+            _DIGESTS.clear()
+        with open(path, "rb") as fh:
+            _DIGESTS[sig] = hashlib.blake2b(fh.read(), digest_size=16).hexdigest()
+    return _DIGESTS[sig]
 
 
 def normal_permissions(path: str) -> None:
