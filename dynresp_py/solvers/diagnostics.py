@@ -18,12 +18,14 @@ Layer 5 (tests/test_layers.py): imported within ``solvers`` and by io and the la
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
-from scipy import stats as _stats
+import scipy.fft as _sfft
+from scipy.special import stdtrit
 
 TAIL_WARN = 0.02
 
@@ -263,24 +265,52 @@ TRANSIENT_DROP = 1.5  # an envelope minimum with a 1.5x drop before it ends a dy
 STATUS_RANK = {"decaying": 0, "lco": 1, "undecided": 2, "divergent": 3}
 
 
+def _t_quantile(dof: float) -> float:
+    """The two-sided Student-t quantile of :data:`CONFIDENCE` for ``dof`` degrees of freedom
+    (``scipy.special.stdtrit``: the numbers of ``scipy.stats.t.ppf`` without importing scipy.stats,
+    which costs seconds in every process)."""
+    return float(stdtrit(dof, 0.5 + CONFIDENCE / 2))
+
+
 def dominant_frequency(s: np.ndarray, dt: float) -> float:
     """The frequency (Hz) of the largest peak of the spectrum of ``s`` (mean and linear trend removed,
-    Hann window, zero-padded 8x, parabolic interpolation of the peak); 0 for a signal without one."""
+    Hann window, zero-padded 8x, parabolic interpolation of the peak); 0 for a signal without one.
+
+    The trend is removed in closed form and the padded transform is scipy's real FFT (the same padded
+    grid as numpy's, so the same peak to roundoff, at about half the cost of a polynomial fit and
+    numpy's FFT)."""
     n = s.size
     if n < 8:
         return 0.0
-    t = np.arange(n)
-    x = s - np.polyval(np.polyfit(t, s, 1), t)
+    x = _detrend(np.asarray(s, dtype=float))
     if not np.any(x):
         return 0.0
     nf = 8 * n
-    spec = np.abs(np.fft.rfft(x * np.hanning(n), n=nf))
+    spec = np.abs(_sfft.rfft(x * _hann(n), n=nf))
     k = int(np.argmax(spec[1:]) + 1)
     if k <= 1 or k >= spec.size - 1:
         return k / (nf * dt)
     a, b, c = np.log(spec[k - 1:k + 2] + 1e-300)
     d = 0.5 * (a - c) / (a - 2 * b + c) if (a - 2 * b + c) != 0 else 0.0
     return float((k + d) / (nf * dt))
+
+
+@functools.lru_cache(maxsize=8)
+def _hann(n: int) -> np.ndarray:
+    """``np.hanning(n)``, kept for the few window lengths of a study (read-only)."""
+    w = np.hanning(n)
+    w.flags.writeable = False
+    return w
+
+
+def _detrend(s: np.ndarray) -> np.ndarray:
+    """``s`` less its least-squares straight line over the sample index (the closed form of a
+    first-degree polynomial fit)."""
+    n = s.size
+    t = np.arange(n, dtype=float) - 0.5 * (n - 1)
+    sm = s.mean()
+    slope = float(np.dot(t, s - sm)) / float(np.dot(t, t))
+    return s - sm - slope * t
 
 
 def _envelope(s: np.ndarray, t: np.ndarray, L: int) -> tuple[np.ndarray, np.ndarray]:
@@ -397,7 +427,7 @@ def _best_fit(z: _Zone, t_s: float) -> tuple[float, float, float, float, int] | 
             break
         sig, se, dof = _fit(twk, np.log(np.maximum(Ak, 1e-300)))
         span = float(z.t[-1] + z.dt - (twk[0] - 0.5 * k * z.L * z.dt))
-        tq = float(_stats.t.ppf(0.5 + CONFIDENCE / 2, dof))
+        tq = _t_quantile(dof)
         if best is None or tq * se < best[1] * best[2]:
             best = (sig, se, tq, span, k)
     return best
@@ -449,7 +479,7 @@ def _bounded(z: _Zone, t0: float, k: int, sgn: float) -> bool:
         return True
     sig, se, dof = _fit(twk, y)
     span = float(twk[-1] - twk[0]) + k * z.L * z.dt
-    tq = float(_stats.t.ppf(0.5 + CONFIDENCE / 2, dof)) if dof > 0 else math.inf
+    tq = _t_quantile(dof) if dof > 0 else math.inf
     return not (sig * span - tq * se * span > 0)
 
 
@@ -530,7 +560,7 @@ def _best_fit_between(z: _Zone, a: float, b: float | None, k: int) -> tuple[floa
         if Ak.size < MIN_WINDOWS:
             return None
     sig, se, dof = _fit(twk, np.log(np.maximum(Ak, 1e-300)))
-    return sig, se, float(_stats.t.ppf(0.5 + CONFIDENCE / 2, dof))
+    return sig, se, _t_quantile(dof)
 
 
 def _zone_needed(z: _Zone, fit: _Fit) -> float:
