@@ -23,9 +23,11 @@ Layer 3 (tests/test_layers.py): imported within ``nonlinear`` and by model, resu
 
 from __future__ import annotations
 
+import hashlib
 import importlib
 import os
 import sys
+from collections import OrderedDict
 from typing import Any
 
 import numpy as np
@@ -361,6 +363,11 @@ def reset_users(prog: Program) -> None:
             obj.reset()
 
 
+STATIC_CACHE_SIZE = 16
+"""How many static states :func:`apply_preloads` keeps per process (one per preloaded graph of a study)."""
+_static_cache: OrderedDict[bytes, tuple[np.ndarray, np.ndarray]] = OrderedDict()
+
+
 def apply_preloads(prog: Program, graph: Any, t0: float, nsteps: int = 400) -> None:
     """Find the static state of the PRELOAD cards and make every signal an increment over it.
 
@@ -369,18 +376,71 @@ def apply_preloads(prog: Program, graph: Any, t0: float, nsteps: int = 400) -> N
     static value of signal ELEM reaches VALUE (the last step found by bisection). The static
     value of every signal is kept in ``prog.static_values``; each node's static input and
     output are stored so the march works in increments.
+
+    The static state depends only on the program (its packed arrays and starting state), the
+    PRELOAD cards and ``t0``, not on the linear block: without USERFUN elements (whose state lives
+    in the user's objects) it is computed once per process and copied into later programs with the
+    same key (the runs of a study differ only in airspeed and excitation), bit for bit the state the
+    loading would give.
     """
     if not graph.preloads:
         return
+    key = None if prog.users else _static_key(prog, graph, t0, nsteps)
+    if key is not None and key in _static_cache:
+        _static_cache.move_to_end(key)
+        ws, static = _static_cache[key]
+        prog.ws[:] = ws
+        prog.static_values = static.copy()
+        return
+    static_loading(prog, graph, t0, nsteps)
+    if key is not None:
+        _static_cache[key] = (prog.ws.copy(), prog.static_values.copy())
+        while len(_static_cache) > STATIC_CACHE_SIZE:
+            _static_cache.popitem(last=False)
+
+
+def _static_key(prog: Program, graph: Any, t0: float, nsteps: int) -> bytes:
+    """What the static loading of ``prog`` depends on, hashed: its packed arrays and starting state,
+    its signal names, the PRELOAD cards (signal, value, element), ``t0`` and ``nsteps``."""
+    h = hashlib.blake2b(digest_size=20)
+    for arr in (prog.ip, prog.fp, prog.ws):
+        h.update(arr.tobytes())
+    h.update(repr((prog.names, [(pl.signal, float(pl.value), pl.elem) for pl in graph.preloads],
+                   float(t0), int(nsteps))).encode())
+    return h.digest()
+
+
+def static_loading(prog: Program, graph: Any, t0: float, nsteps: int = 400, compiled: bool = True) -> None:
+    """The static loading of :func:`apply_preloads`, always computed (no cache).
+
+    ``compiled``: one compiled call per static step (:func:`_eval_forced_kernel`) when the graph has
+    no USERFUN element; False evaluates node by node from Python (the reference the compiled path
+    is tested against; both make the same floating-point operations in the same order).
+    """
     n = len(prog.names)
     forced = np.full(n, np.nan)
+    fast = compiled and not prog.users
+
+    def evaluate(t: float) -> np.ndarray:
+        if fast:
+            _eval_forced_kernel(prog.ip, prog.fp, prog.ws, t, forced)
+            return prog.sig
+        return _eval_forced(prog, t, forced)
 
     def load(sig_index: int, value: float) -> np.ndarray:
         """Force signal ``sig_index`` to ``value``, evaluate and commit the static step."""
         forced[sig_index] = value
-        sig = _eval_forced(prog, t0, forced)
+        sig = evaluate(t0)
         prog.commit(t0)
         return sig
+
+    def trial(k: int, v: float, e: int) -> float:
+        """Signal ``e`` with signal ``k`` forced to ``v``, a trial evaluation (nothing committed)."""
+        saved = forced[k]
+        forced[k] = v
+        val = float(evaluate(t0)[e])
+        forced[k] = saved
+        return val
 
     for pl in graph.preloads:
         k = prog.names.index(pl.signal)
@@ -389,40 +449,7 @@ def apply_preloads(prog: Program, graph: Any, t0: float, nsteps: int = 400) -> N
             for v in base + (pl.value - base) * np.arange(1, nsteps + 1) / nsteps:
                 load(k, v)
             continue
-        e = prog.names.index(pl.elem)
-        start = load(k, base)[e]
-        target = pl.value
-        if target == start:
-            continue
-        # probe direction and a step from the initial slope
-        h = 1e-6 * max(1.0, abs(base))
-        s0 = (_trial_value(prog, t0, forced, k, base + h, e) - start) / h
-        if s0 == 0.0 or not np.isfinite(s0):
-            raise pl.card.error("ELEM", f"signal {pl.elem} does not respond to {pl.signal} at the start of the "
-                                        f"static loading, so it cannot be brought to {target:g}")
-        step = (target - start) / s0 / nsteps
-        cur = base
-        cur_val = start
-        for _ in range(50 * nsteps):
-            nxt = cur + step
-            val = _trial_value(prog, t0, forced, k, nxt, e)
-            if (val - target) * (cur_val - target) <= 0.0:
-                lo, hi = cur, nxt
-                for _ in range(80):
-                    mid = 0.5 * (lo + hi)
-                    vm = _trial_value(prog, t0, forced, k, mid, e)
-                    if (vm - target) * (cur_val - target) <= 0.0:
-                        hi = mid
-                    else:
-                        lo = mid
-                load(k, hi)
-                break
-            load(k, nxt)
-            cur, cur_val = nxt, val
-        else:
-            raise pl.card.error("VALUE", f"signal {pl.elem} never reaches {target:g} while {pl.signal} is "
-                                         f"loaded monotonically (it stays near {cur_val:g}): the element "
-                                         "saturates below that value")
+        _load_to_element(pl, prog.names.index(pl.elem), k, base, nsteps, load, trial)
     static = prog.sig.copy()
     prog.static_values = static
     # each nonlinear node: its static input and output; linear nodes act on increments
@@ -432,6 +459,56 @@ def apply_preloads(prog: Program, graph: Any, t0: float, nsteps: int = 400) -> N
     prog.sig[:] = 0.0
     prog.xin[:] = 0.0
     prog.commit_users_static(t0)
+
+
+def _load_to_element(pl: Any, e: int, k: int, base: float, nsteps: int,
+                     load: Any, trial: Any) -> None:
+    """A PRELOAD with ELEM: load signal ``k`` from ``base`` until signal ``e`` reaches ``pl.value``
+    (steps from the initial slope, the crossing step found by bisection)."""
+    start = load(k, base)[e]
+    target = pl.value
+    if target == start:
+        return
+    # probe direction and a step from the initial slope
+    h = 1e-6 * max(1.0, abs(base))
+    s0 = (trial(k, base + h, e) - start) / h
+    if s0 == 0.0 or not np.isfinite(s0):
+        raise pl.card.error("ELEM", f"signal {pl.elem} does not respond to {pl.signal} at the start of the "
+                                    f"static loading, so it cannot be brought to {target:g}")
+    step = (target - start) / s0 / nsteps
+    cur = base
+    cur_val = start
+    for _ in range(50 * nsteps):
+        nxt = cur + step
+        val = trial(k, nxt, e)
+        if (val - target) * (cur_val - target) <= 0.0:
+            lo, hi = cur, nxt
+            for _ in range(80):
+                mid = 0.5 * (lo + hi)
+                vm = trial(k, mid, e)
+                if (vm - target) * (cur_val - target) <= 0.0:
+                    hi = mid
+                else:
+                    lo = mid
+            load(k, hi)
+            return
+        load(k, nxt)
+        cur, cur_val = nxt, val
+    raise pl.card.error("VALUE", f"signal {pl.elem} never reaches {target:g} while {pl.signal} is "
+                                 f"loaded monotonically (it stays near {cur_val:g}): the element "
+                                 "saturates below that value")
+
+
+@njit(cache=True, error_model="numpy")
+def _eval_forced_kernel(ip: np.ndarray, fp: np.ndarray, ws: np.ndarray, t: float,
+                        forced: np.ndarray) -> None:  # pragma: no cover (compiled)
+    """:func:`_eval_forced` compiled, for graphs without USERFUN: each node evaluated in order by
+    :func:`eval_nodes`, the signals where ``forced`` is not NaN replaced by it."""
+    o_sig = ip[H_SIG]
+    for k in range(ip[H_K]):
+        eval_nodes(k, k + 1, ip, fp, ws, t)
+        if not np.isnan(forced[k]):
+            ws[o_sig + k] = forced[k]
 
 
 def _eval_forced(prog: Program, t: float, forced: np.ndarray) -> np.ndarray:
@@ -444,12 +521,3 @@ def _eval_forced(prog: Program, t: float, forced: np.ndarray) -> np.ndarray:
         if not np.isnan(forced[k]):
             prog.sig[k] = forced[k]
     return prog.sig
-
-
-def _trial_value(prog: Program, t: float, forced: np.ndarray, k: int, v: float, e: int) -> float:
-    """Signal ``e`` with signal ``k`` forced to ``v``, a trial evaluation (nothing committed)."""
-    saved = forced[k]
-    forced[k] = v
-    sig = _eval_forced(prog, t, forced)
-    forced[k] = saved
-    return float(sig[e])
