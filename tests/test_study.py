@@ -11,6 +11,7 @@ Two kinds:
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import subprocess
@@ -65,22 +66,32 @@ def write(tmp_path, name: str, text: str) -> str:
     return str(p)
 
 
+FAKE_STUDY = """\
+    deck: d.dat
+    series:
+      - name: plain
+      - name: loaded
+        set: {PRELOAD.TH.VALUE: 40}
+    grid:
+      DFORCE.1.SCALE: [0.1, 1, 4, 10]
+    boundary: {field: AERO.V, low: 100, high: 320, tol: 2%s}
+    jobs: 1
+    output: out/study.h5
+    """
+
+
 @pytest.fixture
 def fake_study(tmp_path):
     """A two-series, four-amplitude boundary study for the fake runner (deck content is not read)."""
     write(tmp_path, "d.dat", "AERO,,1.0,1.0\n")
-    return write(tmp_path, "study.yaml", """\
-        deck: d.dat
-        series:
-          - name: plain
-          - name: loaded
-            set: {PRELOAD.TH.VALUE: 40}
-        grid:
-          DFORCE.1.SCALE: [0.1, 1, 4, 10]
-        boundary: {field: AERO.V, low: 100, high: 320, tol: 2}
-        jobs: 1
-        output: out/study.h5
-        """)
+    return write(tmp_path, "study.yaml", FAKE_STUDY % "")
+
+
+@pytest.fixture
+def plain_study(tmp_path):
+    """:func:`fake_study` with the plain bisection (``boundary.warm_start: false``)."""
+    write(tmp_path, "d.dat", "AERO,,1.0,1.0\n")
+    return write(tmp_path, "plain.yaml", FAKE_STUDY % ", warm_start: false")
 
 
 def datasets(path: str) -> dict[str, np.ndarray]:
@@ -170,8 +181,8 @@ def test_cli_bad_study_exits_2_without_traceback(tmp_path):
 # bisection
 
 
-def test_bisection_brackets_the_exact_boundary(fake_study):
-    out = run_study(fake_study, runner=fake_runner)
+def test_bisection_brackets_the_exact_boundary(plain_study):
+    out = run_study(plain_study, runner=fake_runner)
     assert out.complete
     spec = out.spec
     with h5py.File(out.output, "r") as h:
@@ -198,6 +209,40 @@ def test_bisection_brackets_the_exact_boundary(fake_study):
     csv = open(os.path.splitext(out.output)[0] + ".csv").read().splitlines()
     assert csv[0] == "series,DFORCE.1.SCALE,boundary,stable,unstable,note" and len(csv) == 9
     assert os.path.getsize(os.path.splitext(out.output)[0] + ".png") > 5000
+
+
+def test_warm_start_finds_the_plain_brackets_with_fewer_runs(fake_study, plain_study, tmp_path):
+    """Every point after the first of its line starts near its neighbour's boundary, on the plain
+    bisection's grid: the same final brackets (bit for bit), each around the exact boundary."""
+    plain = run_study(plain_study, runner=fake_runner, output=str(tmp_path / "plain.h5"), plot=False)
+    warm = run_study(fake_study, runner=fake_runner, output=str(tmp_path / "warm.h5"), plot=False)
+    for i, rp in plain.results.items():
+        rw = warm.results[i]
+        assert (rw.stable, rw.unstable, rw.boundary) == (rp.stable, rp.unstable, rp.boundary)
+        roles = [st.role for st in rw.steps]
+        assert roles[:2] == (["low", "high"] if i in (0, 4) else ["warm-low", "warm-high"]), roles
+    assert warm.stats.computed < plain.stats.computed == 72
+    with h5py.File(warm.output) as h:
+        assert json.loads(h.attrs["study"])["boundary"]["warm_start"] is True
+    # resume: a second pass finds every run in the file
+    again = run_study(fake_study, runner=fake_runner, output=str(tmp_path / "warm.h5"), plot=False)
+    assert again.stats.computed == 0 and again.stats.reused == warm.stats.computed
+
+
+def test_warm_start_on_a_smooth_line_needs_few_runs(tmp_path):
+    """Nine amplitudes on a smooth boundary: after the first point, the narrow bracket (5 cells of
+    the final width) holds the boundary predicted from the two previous ones."""
+    write(tmp_path, "d.dat", "AERO,,1.0,1.0\n")
+    amps = [0.1 * 1.25**k for k in range(9)]
+    body = f"deck: d.dat\ngrid: {{DFORCE.1.SCALE: {amps}}}\n" \
+           "boundary: {field: AERO.V, low: 100, high: 356, tol: 1%s}\njobs: 1\n"
+    plain = run_study(write(tmp_path, "p.yaml", body % ", warm_start: false"), runner=fake_runner, plot=False)
+    warm = run_study(write(tmp_path, "w.yaml", body % ""), runner=fake_runner, plot=False)
+    for i, rp in plain.results.items():
+        assert warm.results[i].boundary == rp.boundary
+        assert rp.stable <= fake_boundary(amps[i]) <= rp.unstable
+    assert plain.stats.computed == 9 * 10     # 2 ends + log2(256) bisections
+    assert warm.stats.computed <= 10 + 8 * 7  # at most one move outward per later point
 
 
 def test_unchecked_ends_are_reported_or_widened(tmp_path):
@@ -315,11 +360,16 @@ def slow_fake_runner(deck: str, ov: dict, cache: dict) -> tuple[str, float]:
     return fake_runner(deck, ov, cache)
 
 
-def test_shards_merge_to_the_same_content(fake_study, tmp_path):
-    ref = run_study(fake_study, runner=fake_runner, output=str(tmp_path / "ref.h5"), plot=False)
+@pytest.mark.parametrize("warm", [False, True])
+def test_shards_merge_to_the_same_content(fake_study, plain_study, tmp_path, warm):
+    """Plain bisection: the merged file is the unsharded study's. Warm start: each shard warm-starts
+    within its own points (other runs than the unsharded study's), the merge replays each shard as it
+    ran, and the boundaries are the unsharded study's."""
+    study = fake_study if warm else plain_study
+    ref = run_study(study, runner=fake_runner, output=str(tmp_path / "ref.h5"), plot=False)
     shards = []
     for i in (1, 2, 3):
-        o = run_study(fake_study, runner=fake_runner, shard=f"{i}/3", plot=False)
+        o = run_study(study, runner=fake_runner, shard=f"{i}/3", plot=False)
         assert o.output.endswith(f"study.shard-{i}-of-3.h5")
         assert [p.index for p in o.points] == list(range(i - 1, 8, 3))
         shards.append(o.output)
@@ -329,7 +379,14 @@ def test_shards_merge_to_the_same_content(fake_study, tmp_path):
                         merged, *shards], capture_output=True, text=True, env=env, stdin=subprocess.DEVNULL,
                        timeout=60)
     assert p.returncode == 0, p.stderr
-    assert_same_content(merged, ref.output)
+    if warm:
+        got, want = datasets(merged), datasets(ref.output)
+        for k in ("points/boundary", "points/stable", "points/unstable"):
+            np.testing.assert_array_equal(got[k], want[k], err_msg=k)
+        stored = sum(datasets(sh)["runs/status"].shape[0] for sh in shards)
+        assert got["runs/status"].shape[0] == stored  # every shard's runs, no other
+    else:
+        assert_same_content(merged, ref.output)
     assert os.path.exists(str(tmp_path / "merged.csv")) and os.path.exists(str(tmp_path / "merged.png"))
     with pytest.raises(DeckError, match="is a shard missing"):
         merge_shards(str(tmp_path / "bad.h5"), shards[:2])
@@ -483,7 +540,24 @@ def test_section_shards_merge_to_the_same_content(section_study, tmp_path):
     shards = [run_study(str(study), shard=f"{i}/2", plot=False).output for i in (1, 2)]
     merged = merge_shards(str(tmp_path / "merged.h5"), shards, plot=False)
     assert merged.complete
-    assert_same_content(merged.output, section_study.output)
+    # warm starts within each shard: other runs than the unsharded study's, the same boundaries (the
+    # same grid of the plain bisection; within tol is the contract)
+    got, want = datasets(merged.output), datasets(section_study.output)
+    for k in ("points/boundary", "points/stable", "points/unstable"):
+        assert np.nanmax(np.abs(got[k] - want[k])) <= TOL, k
+    assert got["runs/status"].shape[0] == sum(datasets(sh)["runs/status"].shape[0] for sh in shards)
+
+
+@needs_section
+def test_section_warm_start_gives_the_plain_boundaries(section_study, tmp_path):
+    """The real IOM: the warm-started study (the default) against the plain bisection."""
+    study = tmp_path / "plain.yaml"
+    study.write_text(SERIES_YAML.replace("widen: true}", "widen: true, warm_start: false}") + "output: plain.h5\n")
+    plain = run_study(str(study), plot=False)
+    assert plain.complete and plain.stats.failed == 0
+    worst = max(abs(section_study.results[i].boundary - r.boundary) for i, r in plain.results.items())
+    assert worst <= TOL, worst
+    assert section_study.stats.computed < plain.stats.computed
 
 
 @needs_section

@@ -268,6 +268,16 @@ def _drop_stale(recs: list[RunRecord], attrs: dict[str, Any], digests: dict[str,
     return kept
 
 
+def _merge_parts(points: list[Point], parts: set[str]) -> list[list[Point]]:
+    """The point sets the shard files were made with: ``shard_points`` of each shard of N when every
+    file is a shard of the same N (all N of them, so a missing one is found), else all the points."""
+    ns = {p.split("/")[1] for p in parts if "/" in p}
+    if len(ns) != 1 or "" in parts:
+        return [points]
+    n = int(ns.pop())
+    return [shard_points(points, i, n) for i in range(1, n + 1)]
+
+
 def merge_shards(output: str, shards: list[str], plot: bool = True) -> StudyOutcome:
     """Combine shard files of one study into ``output``, the same content as one local run.
 
@@ -278,8 +288,10 @@ def merge_shards(output: str, shards: list[str], plot: bool = True) -> StudyOutc
         raise UsageError("no shard files given", option="--merge")
     store = RunStore()
     study = source = digests = None
+    parts: set[str] = set()
     for path in shards:
         recs, attrs = read_runs(path)
+        parts.add(str(attrs.get("shard", "")))
         if study is None:
             study, source = attrs.get("study"), attrs.get("study_file")
             digests = attrs.get("deck_digests", "{}")
@@ -299,16 +311,14 @@ def merge_shards(output: str, shards: list[str], plot: bool = True) -> StudyOutc
                         f"{type(e).__name__}: {e})", file=shards[0]) from None
     spec.digests = json.loads(str(digests or "{}"))
     points = spec.points()
-
-    def checkpoint(results: dict[int, PointResult], final: bool) -> None:
-        if final:
-            write_result(spec.output, spec, points, results, store, complete=True)
-
-    engine = Engine(spec, None, store, None, checkpoint=checkpoint)
+    engine = Engine(spec, None, store, None)
+    results: dict[int, PointResult] = {}
     try:
-        results = engine.run(points)
+        for part in _merge_parts(points, parts):  # each shard replayed as it ran (warm starts within it)
+            results.update(engine.run(part))
     except MissingRuns as e:
         raise DeckError(f"cannot merge: {e}", card="--merge") from None
+    write_result(spec.output, spec, points, results, store, complete=True)
     if plot:
         _write_companions(spec.output, spec, points, results)
     log.info("merged %d shard file(s): %d point(s), %d run(s); wrote %s", len(shards), len(points),

@@ -326,13 +326,145 @@ class _Bisection:
         return (yield from self.bisect())
 
 
-def boundary_process(point: Point, b: Boundary) -> ProcessGen:
-    """Bisection on ``b.field`` with checked (and optionally widened) ends (see :class:`_Bisection`)."""
-    return _Bisection(point, b).process()
+WARM_HALF_WIDTH = 2
+"""Half-width of a warm start's first bracket, in cells of the final bracket (2: five cells)."""
 
 
-def make_process(spec: StudySpec, point: Point) -> ProcessGen:
-    return boundary_process(point, spec.boundary) if spec.boundary is not None else grid_process(point)
+class _WarmBisection(_Bisection):
+    """A boundary point started from its neighbours' boundaries (``boundary.warm_start``).
+
+    Every value run lies on the grid of the plain bisection, ``low + (high - low) i / 2**N`` with
+    ``N = b.steps()``, so the final bracket is the same cell of that grid as the plain bisection's
+    (for a response monotonic in the field): the same boundary, found with fewer runs. The first
+    bracket is the predicted cell ``c`` (the neighbour's, or extrapolated from the two previous
+    neighbours) widened by :data:`WARM_HALF_WIDTH` cells on each side; both ends are run. A wrong end
+    becomes the other end and the bracket is moved outward by its width, doubled at each move; a
+    wrong end at ``low`` / ``high``, or a reversed pair, falls back to the plain :class:`_Bisection`
+    (whose runs at ``low``, ``high`` and the grid values it shares are reused). A failed run ends
+    the point, as in the plain bisection.
+    """
+
+    def __init__(self, point: Point, b: Boundary, cell: int) -> None:
+        super().__init__(point, b)
+        self.n = b.steps()
+        self.top = 2 ** self.n
+        self.cell = min(max(cell, 0), self.top - 1)
+
+    def value(self, i: int) -> float:
+        """The field's value at grid index ``i`` (``low`` and ``high`` exactly at the ends)."""
+        if i <= 0:
+            return self.b.low
+        if i >= self.top:
+            return self.b.high
+        return self.b.low + (self.b.high - self.b.low) * (i / self.top)
+
+    def run(self, role: str, i: int, todo: int) -> SettleGen:
+        v = self.value(i)
+        r = self.request(v)
+        (rec,) = yield [r], todo
+        return (yield from self.settle(role, v, r, rec, todo))
+
+    def plain(self, why: str) -> ProcessGen:
+        self.notes.append(f"warm start abandoned ({why}): plain bisection")
+        return (yield from _Bisection.process(self))
+
+    def process(self) -> ProcessGen:
+        lo = max(0, self.cell - WARM_HALF_WIDTH)
+        hi = min(self.top, self.cell + 1 + WARM_HALF_WIDTH)
+        rlo, rhi = self.request(self.value(lo)), self.request(self.value(hi))
+        todo = bisection_steps(hi - lo, 1.0)
+        reclo, rechi = yield [rlo, rhi], todo
+        clo, reclo = yield from self.settle("warm-low", self.value(lo), rlo, reclo, todo)
+        chi, rechi = yield from self.settle("warm-high", self.value(hi), rhi, rechi, todo)
+        if clo == "error":
+            return self.failed(self.value(lo), reclo)
+        if chi == "error":
+            return self.failed(self.value(hi), rechi)
+        if clo == "unstable" and chi == "stable":
+            return (yield from self.plain("the narrow bracket is reversed"))
+        step = hi - lo
+        while clo == "unstable":   # the boundary is below: move the bracket down
+            if lo == 0:
+                return (yield from self.plain(f"{self.f}={_fmt(self.b.low)} is unstable"))
+            hi, lo = lo, max(0, lo - step)
+            step *= 2
+            clo, rec = yield from self.run("widen-low", lo, bisection_steps(hi - lo, 1.0))
+            if clo == "error":
+                return self.failed(self.value(lo), rec)
+        while chi == "stable":     # the boundary is above: move the bracket up
+            if hi == self.top:
+                return (yield from self.plain(f"{self.f}={_fmt(self.b.high)} is stable"))
+            lo, hi = hi, min(self.top, hi + step)
+            step *= 2
+            chi, rec = yield from self.run("widen-high", hi, bisection_steps(hi - lo, 1.0))
+            if chi == "error":
+                return self.failed(self.value(hi), rec)
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            c, rec = yield from self.run("bisect", mid, bisection_steps(hi - lo, 1.0) - 1)
+            if c == "error":
+                return self.failed(self.value(mid), rec)
+            if c == "unstable":
+                hi = mid
+            else:
+                lo = mid
+        vlo, vhi = self.value(lo), self.value(hi)
+        self.res.stable, self.res.unstable = vlo, vhi
+        self.res.boundary = vlo + 0.5 * (vhi - vlo)
+        return self.finish("; ".join(self.notes))
+
+
+def warm_cell(b: Boundary, previous: list[PointResult]) -> int | None:
+    """The predicted grid cell of a point from its neighbours' results along the line (the nearest
+    last): the last one's final cell, or extrapolated linearly from the last two; None when the last
+    has no boundary on the plain bisection's grid (then the point is a plain bisection)."""
+    top = 2 ** b.steps()
+    cells = []
+    for r in previous[-2:]:
+        if not r.complete or math.isnan(r.stable) or not b.low <= r.stable < b.high:
+            cells.append(None)
+            continue
+        x = (r.stable - b.low) / (b.high - b.low) * top
+        i = round(x)
+        cells.append(i if abs(x - i) < 1e-6 and 0 <= i < top else None)
+    if not cells or cells[-1] is None:
+        return None
+    if len(cells) == 2 and cells[0] is not None:
+        return 2 * cells[1] - cells[0]
+    return cells[-1]
+
+
+def boundary_process(point: Point, b: Boundary, previous: list[PointResult] | None = None) -> ProcessGen:
+    """Bisection on ``b.field`` with checked (and optionally widened) ends (see :class:`_Bisection`);
+    with ``previous`` (the results of the point's neighbours, nearest last) and ``b.warm_start``, from
+    a narrow bracket around their boundary (:class:`_WarmBisection`)."""
+    cell = warm_cell(b, previous) if (previous and b.warm_start) else None
+    if cell is None:
+        return _Bisection(point, b).process()
+    return _WarmBisection(point, b, cell).process()
+
+
+def make_process(spec: StudySpec, point: Point, previous: list[PointResult] | None = None) -> ProcessGen:
+    """The process of ``point`` (``previous``: its neighbours' results for a warm start)."""
+    if spec.boundary is None:
+        return grid_process(point)
+    return boundary_process(point, spec.boundary, previous)
+
+
+def line_neighbours(spec: StudySpec, points: list[Point]) -> dict[int, list[int]]:
+    """For a warm-started boundary study: each point's earlier neighbours along the first grid axis
+    among ``points`` (same series, same values of the other axes), nearest last. Empty otherwise."""
+    if spec.boundary is None or not spec.boundary.warm_start or not spec.grid:
+        return {}
+    lines: dict[Any, list[int]] = {}
+    out: dict[int, list[int]] = {}
+    for p in points:
+        key = (p.series.name, p.grid[1:])
+        line = lines.setdefault(key, [])
+        if line:
+            out[p.index] = line[-2:]
+        line.append(p.index)
+    return out
 
 
 # ----------------------------------------------------------------------------------------------
@@ -399,8 +531,7 @@ class Engine:
         s = _Scheduler(self, points)
         last = time.monotonic()
         try:
-            for p in points:
-                s.resume(p.index, None)
+            s.start()
             s.update_total()
             while s.busy:
                 s.submit()
@@ -440,7 +571,14 @@ class _Scheduler:
 
     def __init__(self, engine: Engine, points: list[Point]) -> None:
         self.e = engine
-        self.gens: dict[int, ProcessGen] = {p.index: make_process(engine.spec, p) for p in points}
+        # a warm-started point waits for its neighbours along the line (its process is made then)
+        self.after: dict[int, list[int]] = line_neighbours(engine.spec, points)
+        self.dependents: dict[int, list[int]] = {}
+        for pid, prev in self.after.items():
+            self.dependents.setdefault(prev[-1], []).append(pid)
+        self.points = {p.index: p for p in points}
+        self.gens: dict[int, ProcessGen] = {p.index: make_process(engine.spec, p) for p in points
+                                            if p.index not in self.after}
         self.results: dict[int, PointResult] = {p.index: PointResult(p.index, note="incomplete") for p in points}
         self.needs: dict[int, list[RunRequest]] = {}      # point -> the requests it waits on
         self.remaining: dict[int, int] = {}               # point -> runs it will still ask for
@@ -458,9 +596,15 @@ class _Scheduler:
         return bool(self.queue or self.inflight)
 
     # -- points ------------------------------------------------------------------------------
+    def start(self) -> None:
+        """Start every point that waits for no other."""
+        for pid in list(self.gens):
+            self.resume(pid, None)
+
     def resume(self, pid: int, value: list[RunRecord] | None) -> None:
         """Drive point ``pid`` with the records it asked for (None: start it) until it asks for a
-        run the store does not hold (queued) or ends; stored runs are reused on the way."""
+        run the store does not hold (queued) or ends; stored runs are reused on the way. A point
+        that ends starts the points that waited for it."""
         gen, store = self.gens[pid], self.e.store
         while True:
             try:
@@ -469,6 +613,10 @@ class _Scheduler:
                 self.results[pid] = stop.value
                 self.remaining.pop(pid, None)
                 self.needs.pop(pid, None)
+                for q in self.dependents.pop(pid, []):
+                    prev = [self.results[j] for j in self.after[q]]
+                    self.gens[q] = make_process(self.e.spec, self.points[q], prev)
+                    self.resume(q, None)
                 return
             self.reuse(reqs)
             missing = [r for r in reqs if r.key not in store]

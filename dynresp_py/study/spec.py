@@ -28,7 +28,7 @@ STATUSES = ("decaying", "lco", "divergent", "undecided")
 
 _TOP_KEYS = ("deck", "set", "series", "grid", "boundary", "jobs", "scheduler", "output", "hb")
 _SERIES_KEYS = ("name", "deck", "set")
-_BOUNDARY_KEYS = ("field", "low", "high", "tol", "unstable", "widen", "min", "max", "max_window")
+_BOUNDARY_KEYS = ("field", "low", "high", "tol", "unstable", "widen", "min", "max", "max_window", "warm_start")
 DEFAULT_MAX_WINDOW = 4.0
 """An ``undecided`` run is re-run with its window (TIMEF and every SWITCH time, from TW0) 2x, 4x, ...
 longer, up to this factor; still undecided, it counts as unstable."""
@@ -55,6 +55,9 @@ class Boundary:
     move goes by the original width times 2**k, never past ``min`` / ``max``. A run whose
     status is ``undecided`` (and ``undecided`` not in ``unstable``) is re-run with its window
     2x, 4x, ... longer up to ``max_window`` times; still undecided, it counts as unstable.
+    ``warm_start``: a point whose neighbour along the first grid axis (same series, same other
+    axes) has a boundary starts from a narrow bracket around the boundary predicted from its
+    neighbours (``study.engine``), on the grid of the plain bisection.
     """
 
     field: str
@@ -66,6 +69,7 @@ class Boundary:
     min: float | None = None
     max: float | None = None
     max_window: float = DEFAULT_MAX_WINDOW
+    warm_start: bool = True
 
     def steps(self) -> int:
         """Bisection steps after the two end checks, for an unwidened bracket."""
@@ -147,6 +151,7 @@ class StudySpec:
                 "tol": self.boundary.tol, "unstable": list(self.boundary.unstable),
                 "widen": self.boundary.widen, "min": self.boundary.min, "max": self.boundary.max,
                 **({} if self.boundary.max_window == DEFAULT_MAX_WINDOW else {"max_window": self.boundary.max_window}),
+                **({"warm_start": True} if self.boundary.warm_start else {}),
             },
         }
         return json.dumps(doc, sort_keys=True)
@@ -386,7 +391,10 @@ def _read_boundary(ctx: _Ctx, rb: Any, grid: dict[str, list[Any]], series: list[
                                                                         rb["max_window"])
     if mw < 1:
         raise ctx.error("boundary.max_window", f"must be >= 1 (1: no longer re-run), got {mw:g}")
-    return Boundary(fld, low, high, tol, uns_t, widen, bmin, bmax, mw)
+    warm = rb.get("warm_start", True)
+    if not isinstance(warm, bool):
+        raise ctx.error("boundary.warm_start", f"expected true or false, got {warm!r}")
+    return Boundary(fld, low, high, tol, uns_t, widen, bmin, bmax, mw, warm)
 
 
 def _read_output(ctx: _Ctx, doc: dict[str, Any], path: str, base: str, output: str | None) -> str:
@@ -446,5 +454,6 @@ def spec_from_canonical(text: str, source: str, output: str) -> StudySpec:
     b = doc.get("boundary")
     boundary = None if b is None else Boundary(b["field"], b["low"], b["high"], b["tol"],
                                                tuple(b["unstable"]), b["widen"], b["min"], b["max"],
-                                               float(b.get("max_window", DEFAULT_MAX_WINDOW)))
+                                               float(b.get("max_window", DEFAULT_MAX_WINDOW)),
+                                               bool(b.get("warm_start", False)))  # files before it: plain
     return StudySpec(os.path.abspath(source), series, dict(doc["grid"]), boundary, None, None, output, {})
