@@ -81,7 +81,7 @@ def bench_fin(base: Path, rounds: int, repeats: int) -> None:
           f"difference of the signals and xi {diff:.1e} (before an early stop: {got['stop']})")
 
 
-def sweep(tree: Path, work: Path) -> tuple[float, dict[tuple[str, str], float]]:
+def sweep(tree: Path, work: Path) -> tuple[float, int, dict[tuple[str, str], float]]:
     folder = work / tree.name
     shutil.copytree(tree / "decks" / "missile_fin", folder)
     out = folder / "bench_study.h5"
@@ -94,17 +94,22 @@ def sweep(tree: Path, work: Path) -> tuple[float, dict[tuple[str, str], float]]:
         raise SystemExit(f"dynresp sweep failed in {tree}:\n{r.stdout[-1000:]}\n{r.stderr[-2000:]}")
     with open(out.with_suffix(".csv")) as fh:
         rows = list(csv.DictReader(fh))
-    return wall, {(row["series"], row["DFORCE.1.SCALE"]): float(row["boundary"]) for row in rows}
+    import h5py
+
+    with h5py.File(out, "r") as h:
+        runs = int(h["runs/status"].shape[0])
+    return wall, runs, {(row["series"], row["DFORCE.1.SCALE"]): float(row["boundary"]) for row in rows}
 
 
 def bench_sweep(base: Path) -> None:
     with tempfile.TemporaryDirectory() as d:
-        w_old, b_old = sweep(base, Path(d) / "base")
-        w_new, b_new = sweep(ROOT, Path(d) / "here")
+        w_old, n_old, b_old = sweep(base, Path(d) / "base")
+        w_new, n_new, b_new = sweep(ROOT, Path(d) / "here")
     diff = max((abs(b_new[k] - b_old[k]) for k in b_old if k in b_new), default=float("nan"))
-    print(f"[2] missile-fin study (dynresp sweep, {len(b_new)} boundaries): this checkout {w_new:.1f} s, "
-          f"base {w_old:.1f} s  ->  {w_new / w_old:.2f} of the base's wall time (goal < 0.33); largest "
-          f"boundary difference {diff:.3g} m/s (the study's tol is 0.5 m/s)")
+    print(f"[2] missile-fin study (dynresp sweep, {len(b_new)} boundaries): this checkout {w_new:.1f} s "
+          f"({n_new} runs), base {w_old:.1f} s ({n_old} runs)  ->  {w_new / w_old:.2f} of the base's wall time "
+          f"(goal < 0.33); largest boundary difference {diff:.3g} m/s (the study's tol is 0.5 m/s); load average "
+          f"{os.getloadavg()[0]:.1f} at the end")
 
 
 def main() -> None:

@@ -326,8 +326,9 @@ class _Bisection:
         return (yield from self.bisect())
 
 
-WARM_HALF_WIDTH = 2
-"""Half-width of a warm start's first bracket, in cells of the final bracket (2: five cells)."""
+WARM_CELLS = 4
+"""A warm start's first bracket: the block of this many cells of the final bracket's width, aligned
+on the plain bisection's grid (a node of its tree), that holds the predicted cell."""
 
 
 class _WarmBisection(_Bisection):
@@ -337,7 +338,9 @@ class _WarmBisection(_Bisection):
     ``N = b.steps()``, so the final bracket is the same cell of that grid as the plain bisection's
     (for a response monotonic in the field): the same boundary, found with fewer runs. The first
     bracket is the predicted cell ``c`` (the neighbour's, or extrapolated from the two previous
-    neighbours) widened by :data:`WARM_HALF_WIDTH` cells on each side; both ends are run. A wrong end
+    neighbours) in its aligned block of :data:`WARM_CELLS` cells (so that neighbouring points, and
+    series with close boundaries, run the same values: their linear blocks are reused by the
+    workers); both ends are run. A wrong end
     becomes the other end and the bracket is moved outward by its width, doubled at each move; a
     wrong end at ``low`` / ``high``, or a reversed pair, falls back to the plain :class:`_Bisection`
     (whose runs at ``low``, ``high`` and the grid values it shares are reused). A failed run ends
@@ -369,8 +372,9 @@ class _WarmBisection(_Bisection):
         return (yield from _Bisection.process(self))
 
     def process(self) -> ProcessGen:
-        lo = max(0, self.cell - WARM_HALF_WIDTH)
-        hi = min(self.top, self.cell + 1 + WARM_HALF_WIDTH)
+        width = min(WARM_CELLS, self.top)
+        lo = self.cell // width * width
+        hi = min(self.top, lo + width)
         rlo, rhi = self.request(self.value(lo)), self.request(self.value(hi))
         todo = bisection_steps(hi - lo, 1.0)
         reclo, rechi = yield [rlo, rhi], todo

@@ -168,10 +168,12 @@ class IOMRunner:
 
     The worker's cache holds one linear-block cache (whatever the solver offers for
     reuse across runs that differ only in excitation or nonlinear-block fields); the
-    solver decides from the model whether a stored block applies.
+    solver decides from the model whether a stored block applies. ``max_blocks``: how many blocks a
+    worker keeps (least recently used out first): a warm-started bisection comes back to the values
+    its neighbours ran a few dozen runs earlier (the missile fin: about 3 MB a block).
     """
 
-    def __init__(self, max_blocks: int = 8) -> None:
+    def __init__(self, max_blocks: int = 32) -> None:
         self.max_blocks = max_blocks
 
     def linear_key(self, deck: str, overrides: dict[str, Any]) -> tuple[Any, ...]:
