@@ -418,10 +418,12 @@ class _WarmBisection(_Bisection):
         return self.finish("; ".join(self.notes))
 
 
-def warm_cell(b: Boundary, previous: list[PointResult]) -> int | None:
+def warm_cell(b: Boundary, previous: list[PointResult], xs: list[float] | None = None) -> int | None:
     """The predicted grid cell of a point from its neighbours' results along the line (the nearest
-    last): the last one's final cell, or extrapolated linearly from the last two; None when the last
-    has no boundary on the plain bisection's grid (then the point is a plain bisection)."""
+    last): the last one's final cell, or extrapolated linearly from the last two (in the logarithm
+    of the first grid axis's values ``xs``, the neighbours' and the point's, when they are positive
+    numbers, else in the position along the line); None when the last has no boundary on the plain
+    bisection's grid (then the point is a plain bisection)."""
     top = 2 ** b.steps()
     cells = []
     for r in previous[-2:]:
@@ -433,26 +435,37 @@ def warm_cell(b: Boundary, previous: list[PointResult]) -> int | None:
         cells.append(i if abs(x - i) < 1e-6 and 0 <= i < top else None)
     if not cells or cells[-1] is None:
         return None
-    if len(cells) == 2 and cells[0] is not None:
-        return 2 * cells[1] - cells[0]
-    return cells[-1]
+    if len(cells) < 2 or cells[0] is None:
+        return cells[-1]
+    ratio = 1.0
+    if xs is not None and len(xs) == 3 and all(isinstance(v, int | float) and not isinstance(v, bool) and v > 0
+                                               for v in xs):
+        l0, l1, l2 = (math.log(float(v)) for v in xs)
+        if l1 != l0:
+            ratio = (l2 - l1) / (l1 - l0)
+    return int(round(cells[1] + (cells[1] - cells[0]) * ratio))
 
 
-def boundary_process(point: Point, b: Boundary, previous: list[PointResult] | None = None) -> ProcessGen:
+def boundary_process(point: Point, b: Boundary, previous: list[PointResult] | None = None,
+                     xs: list[float] | None = None) -> ProcessGen:
     """Bisection on ``b.field`` with checked (and optionally widened) ends (see :class:`_Bisection`);
-    with ``previous`` (the results of the point's neighbours, nearest last) and ``b.warm_start``, from
-    a narrow bracket around their boundary (:class:`_WarmBisection`)."""
-    cell = warm_cell(b, previous) if (previous and b.warm_start) else None
+    with ``previous`` (the results of the point's neighbours, nearest last; ``xs`` their and the
+    point's values of the first grid axis) and ``b.warm_start``, from a narrow bracket around the
+    boundary they predict (:class:`_WarmBisection`)."""
+    cell = warm_cell(b, previous, xs) if (previous and b.warm_start) else None
     if cell is None:
         return _Bisection(point, b).process()
     return _WarmBisection(point, b, cell).process()
 
 
-def make_process(spec: StudySpec, point: Point, previous: list[PointResult] | None = None) -> ProcessGen:
-    """The process of ``point`` (``previous``: its neighbours' results for a warm start)."""
+def make_process(spec: StudySpec, point: Point, previous: list[tuple[Point, PointResult]] | None = None) -> ProcessGen:
+    """The process of ``point`` (``previous``: its neighbours and their results, for a warm start)."""
     if spec.boundary is None:
         return grid_process(point)
-    return boundary_process(point, spec.boundary, previous)
+    if not previous:
+        return boundary_process(point, spec.boundary)
+    xs = [p.grid[0][1] for p, _ in previous[-2:]] + [point.grid[0][1]] if point.grid else None
+    return boundary_process(point, spec.boundary, [r for _, r in previous], xs)
 
 
 def line_neighbours(spec: StudySpec, points: list[Point]) -> dict[int, list[int]]:
@@ -618,7 +631,7 @@ class _Scheduler:
                 self.remaining.pop(pid, None)
                 self.needs.pop(pid, None)
                 for q in self.dependents.pop(pid, []):
-                    prev = [self.results[j] for j in self.after[q]]
+                    prev = [(self.points[j], self.results[j]) for j in self.after[q]]
                     self.gens[q] = make_process(self.e.spec, self.points[q], prev)
                     self.resume(q, None)
                 return
