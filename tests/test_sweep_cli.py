@@ -32,8 +32,22 @@ def flaky_runner(deck: str, ov: dict, cache: dict) -> tuple[str, float]:
     return fake_runner(deck, ov, cache)
 
 
+@pytest.fixture(params=[False, True], ids=["plain", "warm"])
+def warm(request: pytest.FixtureRequest) -> bool:
+    """boundary.warm_start of the study."""
+    return request.param
+
+
+def same_points(a: str, b: str) -> None:
+    """The points (boundaries and brackets) of two result files equal: with a warm start the runs a
+    point makes depend on its neighbours' (a shard's, a failed one's), not the boundaries."""
+    with h5py.File(a) as ha, h5py.File(b) as hb:
+        for k in ("boundary", "stable", "unstable"):
+            assert list(ha[f"points/{k}"][()]) == list(hb[f"points/{k}"][()]), k
+
+
 @pytest.fixture
-def study(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> str:
+def study(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, warm: bool) -> str:
     root = str(Path(__file__).resolve().parent.parent)
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([root, os.environ.get("PYTHONPATH", "")]))
     monkeypatch.setenv(FLAG, str(tmp_path / "fail.flag"))
@@ -43,10 +57,10 @@ def study(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> str:
         deck: d.dat
         grid:
           DFORCE.1.SCALE: [0.1, 1, 4, 10]
-        boundary: {field: AERO.V, low: 100, high: 320, tol: 2}
+        boundary: {field: AERO.V, low: 100, high: 320, tol: 2, warm_start: %s}
         jobs: 1
         output: study.h5
-        """))
+        """ % ("true" if warm else "false")))
     return str(p)
 
 
@@ -83,7 +97,10 @@ def test_shard_flag_and_merge(study: str, reference: str, tmp_path: Path) -> Non
     merged = str(tmp_path / "merged.h5")
     r = CliRunner().invoke(main, ["sweep", "--merge", merged, *shards, "--no-plot", "-q"])
     assert r.exit_code == 0, r.output
-    assert_same_content(merged, reference)
+    if warm:  # each shard warm-starts within its own points: other runs, the same boundaries
+        same_points(merged, reference)
+    else:
+        assert_same_content(merged, reference)
 
 
 def test_retry_failed_flag(study: str, reference: str, tmp_path: Path) -> None:
@@ -101,4 +118,10 @@ def test_retry_failed_flag(study: str, reference: str, tmp_path: Path) -> None:
     with h5py.File(out) as h:
         assert any(e for e in h["runs/error"][()])
     sweep(study, "-o", out, "--retry-failed")
-    assert_same_content(out, reference)
+    if warm:  # the point after the failed one was a plain bisection: its runs stay in the file
+        same_points(out, reference)
+        with h5py.File(out) as h, h5py.File(reference) as r:
+            assert not any(e for e in h["runs/error"][()])
+            assert h["runs/status"].shape[0] >= r["runs/status"].shape[0]
+    else:
+        assert_same_content(out, reference)
