@@ -9,6 +9,11 @@ at once, hands every run that is not already in the :class:`RunStore` to an exec
 deterministic, a study started again replays itself from the stored runs and only
 computes what is missing (resume, shards and ``--merge`` all rest on this).
 
+With ``boundary.warm_start`` a boundary point waits for its neighbour along the first grid
+axis and starts from a narrow bracket around the boundary it predicts (:class:`_WarmBisection`,
+on the plain bisection's grid); the waiting is part of the deterministic replay (the neighbours
+are those among the points driven together: a shard's own).
+
 A run is identified by its key: the series name and every overridden field with its
 value (:func:`run_key`). Runs that share their linear block (same deck, structure,
 aero, airspeed and window: only excitation or nonlinear-block fields differ) are sent
@@ -660,7 +665,8 @@ class _Scheduler:
     def update_total(self) -> None:
         progress = self.e.progress
         if progress is not None:
-            left = len(self.queue) + len(self.inflight_keys) + sum(self.remaining.values())
+            waiting = sum(1 for pid in self.after if pid not in self.gens)  # warm starts not begun: ~4 runs
+            left = len(self.queue) + len(self.inflight_keys) + sum(self.remaining.values()) + 4 * waiting
             total = progress.n + left
             if total != progress.total:
                 progress.total = total
