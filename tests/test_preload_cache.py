@@ -83,3 +83,26 @@ def test_preload_to_an_element_value_compiled_equals_python(tmp_path: Path) -> N
     E.apply_preloads(prog, g, 0.0)
     assert np.array_equal(prog.ws, _python_state(g).ws)
     assert prog.static_values[prog.names.index("X")] == pytest.approx(0.003, rel=1e-6)  # 0.5 + 200 x0 = 1.1
+
+
+def test_userfun_graphs_are_loaded_every_time_and_match_the_compiled_element(tmp_path: Path) -> None:
+    """A USERFUN element keeps its state in the user's object: its static loading is never taken from
+    the cache; its static state is the compiled SLIDER's (the same element written in Python)."""
+    import shutil
+
+    shutil.copy(OSC.parent / "userfp.py", tmp_path / "userfp.py")
+    base = OSC.read_text().replace("GAIN,SPRING,X,-400.0\n", "")
+    states = {}
+    for name, card in (("slider", "SLIDER,EL,X,400.0,1.0"), ("user", "USERFUN,EL,X,userfp:Slider,400.0,1.0")):
+        p = tmp_path / f"{name}.dat"
+        p.write_text(base + card + "\nGAIN,SPRING,EL,-1.0\nPRELOAD,X,0.004\n")
+        g = _graph(p)
+        E._static_cache.clear()
+        prog = E.compile_graph(g)
+        E.reset_users(prog)
+        E.apply_preloads(prog, g, 0.0)
+        assert len(E._static_cache) == (0 if name == "user" else 1)
+        states[name] = prog.static_values[prog.names.index("EL")]
+    # closed form: min(K x0, F) = min(400 * 0.004, 1.0)
+    assert states["slider"] == pytest.approx(1.0, rel=1e-12)
+    assert states["user"] == states["slider"]
