@@ -96,6 +96,31 @@ def test_block_convolution_equals_brute_force(N: int, leaf: int) -> None:
     np.testing.assert_allclose(u[:, 0], ub, rtol=1e-9, atol=1e-12 * np.abs(ub).max())
 
 
+@pytest.mark.parametrize("leaf", [M.LEAF, 64])
+def test_bounded_march_equals_brute_force(leaf: int) -> None:
+    """The march (the leaves' vectorized in-leaf history and the FFT nodes) equals the O(N^2) sum to
+    rounding on a bounded loop (|c| sum |h| < 1, so rounding is not amplified), with N not a power of
+    two and longer than several leaves."""
+    N = 3 * M.LEAF + 333
+    toff = 0.75 * N * 0.002
+    model = dr.build_model(OSC, {"TIMEF.1.TWF": N * 0.002, "SWITCH.SW.TOFF": toff})
+    rng = np.random.default_rng(7)
+    t = model.window.time
+    h = (rng.normal(size=N) * np.exp(-0.5 * t))[:, None, None]
+    h *= 0.5 / (400.0 * np.abs(h).sum())  # the loop gain 400 |h|_1 = 0.5: a contraction
+    yl = rng.normal(size=(N, 1))
+    prog = compile_graph(model.graph)
+    u, _, stats = M.march(yl, h, prog, t, leaf=leaf)
+    c = np.where(t < toff, 400.0, 0.0)
+    ub = np.zeros(N)
+    for n in range(N):
+        base = yl[n, 0] + np.dot(h[n:0:-1, 0, 0], ub[:n])
+        ub[n] = c[n] * base / (1.0 - c[n] * h[0, 0, 0])
+    assert stats["unconverged_steps"] == 0
+    # both sum the same terms in another order: rounding of O(N eps) relative to the peak
+    np.testing.assert_allclose(u[:, 0], ub, rtol=0, atol=N * 2.2e-16 * np.abs(ub).max())
+
+
 def _userfun_deck(tmp_path: Path, element: str) -> Path:
     shutil.copy(HERE / "userfp.py", tmp_path / "userfp.py")
     base = OSC.read_text().replace("GAIN,SPRING,X,-400.0\n", "")

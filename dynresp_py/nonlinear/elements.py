@@ -129,8 +129,7 @@ def tfunc_value(x: float, x0: float, fp: np.ndarray, r0: int, ws: np.ndarray, st
     return out
 
 
-@njit(cache=True, error_model="numpy")
-def eval_nodes(k0: int, k1: int, ip: np.ndarray, fp: np.ndarray, ws: np.ndarray, t: float) -> None:
+def _eval_nodes(k0: int, k1: int, ip: np.ndarray, fp: np.ndarray, ws: np.ndarray, t: float) -> None:
     """Trial evaluation of nodes k0..k1-1 (in order) at time ``t``; the one statement of the semantics.
 
     Reads the sensor values ``ws[sens]`` and writes each node's input ``ws[xin + k]`` and output
@@ -181,8 +180,7 @@ def eval_nodes(k0: int, k1: int, ip: np.ndarray, fp: np.ndarray, ws: np.ndarray,
         ws[o_sig + k] = out
 
 
-@njit(cache=True, error_model="numpy")
-def commit_nodes(ip: np.ndarray, ws: np.ndarray) -> None:
+def _commit_nodes(ip: np.ndarray, ws: np.ndarray) -> None:
     """Accept the last trial evaluation as the committed step (element states, absolute inputs).
 
     Every state slot is committed (trial -> state); only stateful kinds have slots."""
@@ -192,6 +190,15 @@ def commit_nodes(ip: np.ndarray, ws: np.ndarray) -> None:
         for j in range(ip[o_stptr + k], ip[o_stptr + k + 1]):
             ws[o_state + j] = ws[o_trial + j]
         ws[o_xprev + k] = ws[o_sin + k] + ws[o_xin + k]
+
+
+# Each kernel is compiled twice from its one definition: as a function (called from Python and
+# by the static loading) and inlined into the compiled march (``solvers.march``), where a call per
+# evaluation and per commit would cost as much as the evaluation itself on small graphs.
+eval_nodes = njit(cache=True, error_model="numpy")(_eval_nodes)
+commit_nodes = njit(cache=True, error_model="numpy")(_commit_nodes)
+eval_nodes_inline = njit(cache=True, error_model="numpy", inline="always")(_eval_nodes)
+commit_nodes_inline = njit(cache=True, error_model="numpy", inline="always")(_commit_nodes)
 
 
 class Program:

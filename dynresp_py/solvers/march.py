@@ -13,7 +13,9 @@ convergence in DT instead of first).
 
 The history sum is done by divide and conquer on a power-of-two grid: the
 contribution of u[l:mid] to s[mid:r] is one FFT convolution, the leaves (``leaf``
-steps) are marched directly in a compiled kernel. The cost grows as N log^2 N.
+steps) are marched directly in a compiled kernel, where the history from the leaf's own
+earlier steps is one contiguous (vectorized) dot product per step with h reversed. The
+cost grows as N log^2 N (the FFT nodes) plus N ``leaf`` / 2 multiply-adds (the leaves).
 
 Layer 5 (tests/test_layers.py): imported within ``solvers`` and by io and the layers above.
 """
@@ -26,9 +28,9 @@ from collections.abc import Callable
 import numpy as np
 from numba import njit
 
-from ..nonlinear.elements import H_ACT, H_K, H_SENS, H_SIG, Program, commit_nodes, eval_nodes
+from ..nonlinear.elements import H_ACT, H_K, H_SENS, H_SIG, Program, commit_nodes_inline, eval_nodes_inline
 
-LEAF = 256
+LEAF = 1024
 
 
 def _sensor_value(x: float, xh: np.ndarray, n: int, s: int, order: int, dt: float) -> float:
@@ -48,15 +50,48 @@ def _sensor_value(x: float, xh: np.ndarray, n: int, s: int, order: int, dt: floa
 _sensor_value_jit = njit(cache=True, error_model="numpy", inline="always")(_sensor_value)
 
 
+def _dot_tail(x: np.ndarray, y: np.ndarray, k: int) -> float:
+    """``sum_j x[len(x) - k + j] * y[j]`` for j < k: the in-leaf history of one step, a
+    contiguous dot product (compiled with re-association allowed, so that it is vectorized)."""
+    xs = x[x.shape[0] - k:]  # a slice indexed from 0: no negative-index test, so the loop vectorizes
+    acc = 0.0
+    for j in range(k):
+        acc += xs[j] * y[j]
+    return acc
+
+
+_dot_tail_jit = njit(cache=True, error_model="numpy", fastmath={"reassoc", "contract"})(_dot_tail)
+
+
+def _dot_tail_py(x: np.ndarray, y: np.ndarray, k: int) -> float:
+    """:func:`_dot_tail` for the Python fallback (numpy)."""
+    return float(np.dot(x[x.shape[0] - k:], y[:k])) if k > 0 else 0.0
+
+
+def _reversed_h(h: np.ndarray, leaf: int) -> np.ndarray:
+    """``hr`` (ns, na, leaf) with ``hr[s, a, i] = h[leaf - i, s, a]`` (lags leaf .. 1; 0 beyond
+    ``h``'s length): the in-leaf kernel as contiguous rows, so that the history of step l + k of a
+    leaf is ``hr[s, a, leaf - k:] . u[l:l + k, a]``."""
+    N, ns, na = h.shape
+    hr = np.zeros((ns, na, leaf))
+    m = min(leaf, N - 1)
+    if m > 0:
+        hr[:, :, leaf - m:] = np.transpose(h[m:0:-1], (1, 2, 0))
+    return hr
+
+
 def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, u: np.ndarray,
                sigs: np.ndarray, time: np.ndarray, ip: np.ndarray, fp: np.ndarray, ws: np.ndarray,
                tol: float, maxit: int, stats: np.ndarray, orders: np.ndarray, xh: np.ndarray,
-               dt: float) -> None:
+               dt: float, hr: np.ndarray) -> None:
     """March steps l..r-1 (see the module docstring); ``_EVAL`` / ``_COMMIT`` are the graph kernels.
 
     ``yl``, ``hist`` and ``h`` are for the sensors' displacements; a VELO or ACCE sensor is the
     BDF2 derivative of its marched displacement history ``xh`` (filled here), so that its kernel
-    has no jump at t = 0 and the march stays second order in DT.
+    has no jump at t = 0 and the march stays second order in DT. ``hr`` is h reversed
+    (:func:`_reversed_h`, r - l <= its length): the history from the leaf's own earlier steps
+    is one contiguous dot product per sensor and actuator (``_DOT``) of ``hr`` with ``ub``, the
+    leaf's inputs per actuator.
 
     It is one piece because it is the numba kernel of the march: the inner loop (convolution
     history, fixed-point iterations, graph evaluation and commit of each step) is compiled as a
@@ -73,13 +108,13 @@ def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, 
     gp = np.empty(na)
     res = np.empty(na)
     jac = np.empty((na, na))
+    ub = np.empty((na, hr.shape[2]))
     for n in range(l, r):
         t = time[n]
         for s in range(ns):
             acc = yl[n, s] + hist[n, s]
-            for m in range(l, n):
-                for a in range(na):
-                    acc += h[n - m, s, a] * u[m, a]
+            for a in range(na):
+                acc += _DOT(hr[s, a], ub[a], n - l)
             base[s] = acc
         for a in range(na):
             if n > 1:
@@ -137,6 +172,7 @@ def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, 
         # the last evaluation was at uk (its trial states are in place): commit it
         for a in range(na):
             u[n, a] = g[a]
+            ub[a, n - l] = g[a]
         for k in range(K):
             sigs[n, k] = ws[o_sig + k]
         _COMMIT(ip, ws)
@@ -145,9 +181,10 @@ def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, 
             stats[1] += 1
 
 
-_EVAL = eval_nodes
-_COMMIT = commit_nodes
+_EVAL = eval_nodes_inline
+_COMMIT = commit_nodes_inline
 _SENSOR = _sensor_value_jit
+_DOT = _dot_tail_jit
 _leaf = njit(cache=True, error_model="numpy")(_leaf_body)
 
 
@@ -163,7 +200,7 @@ def _python_leaf(prog: Program) -> Callable[..., None]:
         prog.commit(last_t[0])  # the step's time: every commit follows an evaluation at that time
 
     return types.FunctionType(_leaf_body.__code__, dict(globals(), _EVAL=eval_fn, _COMMIT=commit_fn,
-                                                        _SENSOR=_sensor_value))
+                                                        _SENSOR=_sensor_value, _DOT=_dot_tail_py))
 
 
 def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: float = 1e-11,
@@ -194,7 +231,8 @@ def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: f
     dt = float(time[1] - time[0]) if N > 1 else 1.0
     hist = np.zeros((N, ns))
     stats = np.zeros(2, dtype=np.int64)
-    leaf_fn = _leaf_function(prog, (yl, hist, h, u, sigs, time), (tol, maxit, stats, orders, xh, dt))
+    leaf_fn = _leaf_function(prog, (yl, hist, h, u, sigs, time),
+                             (tol, maxit, stats, orders, xh, dt, _reversed_h(h, leaf)))
     top = leaf
     while top < N:
         top *= 2
@@ -267,13 +305,13 @@ def _add_history(hist: np.ndarray, Hs: np.ndarray, u: np.ndarray, lo: int, mid: 
 def _leaf_function(prog: Program, arrays: tuple, settings: tuple) -> Callable[[int, int], None]:
     """The leaf of the march over steps lo..hi-1: the compiled ``_leaf``, or the same body run by
     Python when the program holds USERFUN elements. ``arrays`` = (yl, hist, h, u, sigs, time) and
-    ``settings`` = (tol, maxit, stats, orders, xh, dt), as :func:`_leaf_body` takes them."""
+    ``settings`` = (tol, maxit, stats, orders, xh, dt, hr), as :func:`_leaf_body` takes them."""
     yl, hist, h, u, sigs, time = arrays
-    tol, maxit, stats, orders, xh, dt = settings
+    tol, maxit, stats, orders, xh, dt, hr = settings
     body = _python_leaf(prog) if prog.has_user else _leaf
 
     def leaf_fn(lo: int, hi: int) -> None:
-        body(lo, hi, yl, hist, h, u, sigs, time, prog.ip, prog.fp, prog.ws, tol, maxit, stats, orders, xh, dt)
+        body(lo, hi, yl, hist, h, u, sigs, time, prog.ip, prog.fp, prog.ws, tol, maxit, stats, orders, xh, dt, hr)
 
     return leaf_fn
 
@@ -312,8 +350,8 @@ def _progress_bar(n_steps: int) -> object:
 class _BatchRun:
     """The state of one run of :func:`march_batch`: its arrays, leaf and early-stop test."""
 
-    def __init__(self, yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: float, maxit: int,
-                 orders: np.ndarray, divlim: float | None, forced_end: int) -> None:
+    def __init__(self, yl: np.ndarray, h: np.ndarray, hr: np.ndarray, prog: Program, time: np.ndarray, tol: float,
+                 maxit: int, orders: np.ndarray, divlim: float | None, forced_end: int) -> None:
         N, ns = yl.shape
         na = h.shape[2]
         self.yl, self.prog = yl, prog
@@ -324,7 +362,7 @@ class _BatchRun:
         self.early = _EarlyStop(divlim, forced_end)
         dt = float(time[1] - time[0]) if N > 1 else 1.0
         self.kern = _leaf_function(prog, (yl, self.hist, h, self.u, self.sigs, time),
-                                   (tol, maxit, self.stats, orders, self.xh, dt))
+                                   (tol, maxit, self.stats, orders, self.xh, dt, hr))
 
     def leaf(self, lo: int, hi: int) -> None:
         """March steps lo..hi-1, then the early-stop test (as in :func:`march`)."""
@@ -359,7 +397,9 @@ def march_batch(yls: list[np.ndarray], h: np.ndarray, progs: list[Program], time
     orders = np.zeros(ns, dtype=np.int64) if orders is None else np.asarray(orders, dtype=np.int64)
     divlims = divlims if divlims is not None else [None] * R
     forced_ends = forced_ends if forced_ends is not None else [0] * R
-    runs = [_BatchRun(yls[r], h, progs[r], time, tol, maxit, orders, divlims[r], forced_ends[r]) for r in range(R)]
+    hr = _reversed_h(h, leaf)
+    runs = [_BatchRun(yls[r], h, hr, progs[r], time, tol, maxit, orders, divlims[r], forced_ends[r])
+            for r in range(R)]
     cache: dict[int, np.ndarray] = {} if spectra is None else spectra
     top = leaf
     while top < N:
