@@ -83,7 +83,7 @@ def _reversed_h(h: np.ndarray, leaf: int) -> np.ndarray:
 def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, u: np.ndarray,
                sigs: np.ndarray, time: np.ndarray, ip: np.ndarray, fp: np.ndarray, ws: np.ndarray,
                tol: float, maxit: int, stats: np.ndarray, orders: np.ndarray, xh: np.ndarray,
-               dt: float, hr: np.ndarray) -> None:
+               dt: float, hr: np.ndarray, peak: np.ndarray, divlim: float, fe: int) -> None:
     """March steps l..r-1 (see the module docstring); ``_EVAL`` / ``_COMMIT`` are the graph kernels.
 
     ``yl``, ``hist`` and ``h`` are for the sensors' displacements; a VELO or ACCE sensor is the
@@ -92,6 +92,10 @@ def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, 
     (:func:`_reversed_h`, r - l <= its length): the history from the leaf's own earlier steps
     is one contiguous dot product per sensor and actuator (``_DOT``) of ``hr`` with ``ub``, the
     leaf's inputs per actuator.
+
+    Early stop (``divlim`` > 0 and ``fe`` > 0): ``peak`` (ns,) is the running peak of each
+    sensor's displacement over samples 0 .. fe - 1; from sample fe on, once a displacement
+    exceeds ``divlim`` times its peak, ``stats[2]`` = the next sample and the march returns.
 
     It is one piece because it is the numba kernel of the march: the inner loop (convolution
     history, fixed-point iterations, graph evaluation and commit of each step) is compiled as a
@@ -179,6 +183,16 @@ def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, 
         stats[0] = max(stats[0], it)
         if it >= maxit:
             stats[1] += 1
+        if divlim > 0.0 and fe > 0:
+            if n < fe:
+                for s in range(ns):
+                    peak[s] = max(peak[s], abs(xh[n, s]))
+            else:
+                for s in range(ns):
+                    if peak[s] > 0.0 and abs(xh[n, s]) > divlim * peak[s]:
+                        stats[2] = n + 1
+                if stats[2] >= 0:
+                    return
 
 
 _EVAL = eval_nodes_inline
@@ -217,7 +231,7 @@ def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: f
     (N, S) every signal (increments when preloaded) and iteration statistics.
 
     Early stop: with ``divlim``, once a sensor's displacement exceeds ``divlim`` times its peak over
-    the forced part (samples 0 .. ``forced_end`` - 1), checked after every leaf of steps, the march
+    the forced part (samples 0 .. ``forced_end`` - 1), checked at every step, the march
     stops: the statistics hold ``stop_index`` (the first sample not marched; -1 when it ran to the
     end) and ``u`` and ``sigs`` are 0 from there on.
     """
@@ -230,21 +244,16 @@ def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: f
     xh = np.zeros((N, ns))
     dt = float(time[1] - time[0]) if N > 1 else 1.0
     hist = np.zeros((N, ns))
-    stats = np.zeros(2, dtype=np.int64)
+    stats = np.array([0, 0, -1], dtype=np.int64)  # max iterations, unconverged steps, stop index
     leaf_fn = _leaf_function(prog, (yl, hist, h, u, sigs, time),
-                             (tol, maxit, stats, orders, xh, dt, _reversed_h(h, leaf)))
+                             (tol, maxit, stats, orders, xh, dt, _reversed_h(h, leaf))
+                             + _early_stop(divlim, forced_end, ns))
     top = leaf
     while top < N:
         top *= 2
     cache: dict[int, np.ndarray] = {} if spectra is None else spectra
     bar = _progress_bar(N) if progress else None
     state = {"stop": -1}
-    early = _EarlyStop(divlim, forced_end)
-
-    def check(lo: int, hi: int) -> None:
-        stop = early.check(xh, lo, hi)
-        if stop >= 0:
-            state["stop"] = stop
 
     def spectrum(L: int) -> np.ndarray:
         return _h_spectrum(h, L, cache)
@@ -254,7 +263,7 @@ def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: f
             return
         if hi - lo <= leaf:
             leaf_fn(lo, min(hi, N))
-            check(lo, min(hi, N))
+            state["stop"] = int(stats[2])
             if bar is not None:
                 bar.update(min(hi, N) - lo)
             return
@@ -274,9 +283,6 @@ def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: f
         u[stop:] = 0.0
         sigs[stop:] = 0.0
     return u, sigs, {"max_iterations": int(stats[0]), "unconverged_steps": int(stats[1]), "stop_index": stop}
-
-
-
 
 
 def _h_spectrum(h: np.ndarray, L: int, cache: dict[int, np.ndarray]) -> np.ndarray:
@@ -305,37 +311,25 @@ def _add_history(hist: np.ndarray, Hs: np.ndarray, u: np.ndarray, lo: int, mid: 
 def _leaf_function(prog: Program, arrays: tuple, settings: tuple) -> Callable[[int, int], None]:
     """The leaf of the march over steps lo..hi-1: the compiled ``_leaf``, or the same body run by
     Python when the program holds USERFUN elements. ``arrays`` = (yl, hist, h, u, sigs, time) and
-    ``settings`` = (tol, maxit, stats, orders, xh, dt, hr), as :func:`_leaf_body` takes them."""
+    ``settings`` = (tol, maxit, stats, orders, xh, dt, hr, peak, divlim, fe), as :func:`_leaf_body`
+    takes them."""
     yl, hist, h, u, sigs, time = arrays
-    tol, maxit, stats, orders, xh, dt, hr = settings
+    tol, maxit, stats, orders, xh, dt, hr, peak, divlim, fe = settings
     body = _python_leaf(prog) if prog.has_user else _leaf
 
     def leaf_fn(lo: int, hi: int) -> None:
-        body(lo, hi, yl, hist, h, u, sigs, time, prog.ip, prog.fp, prog.ws, tol, maxit, stats, orders, xh, dt, hr)
+        body(lo, hi, yl, hist, h, u, sigs, time, prog.ip, prog.fp, prog.ws, tol, maxit, stats, orders, xh, dt, hr,
+             peak, divlim, fe)
 
     return leaf_fn
 
 
-class _EarlyStop:
-    """The early stop of the march (TIMEF DIVLIM): once a sensor's displacement exceeds ``divlim``
-    times its peak over the forced part (samples 0 .. ``forced_end`` - 1)."""
+def _early_stop(divlim: float | None, forced_end: int, ns: int) -> tuple[np.ndarray, float, int]:
+    """The early-stop settings of :func:`_leaf_body` (TIMEF DIVLIM): the running peaks (ns,) of the
+    forced part, the limit factor (-1: no early stop) and the forced part's length in samples."""
+    on = divlim is not None and forced_end > 0
+    return np.zeros(ns), float(divlim) if on else -1.0, int(forced_end) if on else 0
 
-    def __init__(self, divlim: float | None, forced_end: int) -> None:
-        self.divlim, self.forced_end = divlim, forced_end
-        self.limit: np.ndarray | None = None
-
-    def check(self, xh: np.ndarray, lo: int, hi: int) -> int:
-        """After the leaf lo..hi-1: the first sample not to march (-1 to go on)."""
-        fe = self.forced_end
-        if self.divlim is None or hi <= fe or fe <= 0:
-            return -1
-        if self.limit is None:
-            fpk = np.max(np.abs(xh[:fe]), axis=0)
-            self.limit = np.where(fpk > 0, self.divlim * fpk, np.inf)
-        over = np.abs(xh[max(lo, fe):hi]) > self.limit
-        if over.any():
-            return max(lo, fe) + int(np.nonzero(over.any(axis=1))[0][0]) + 1
-        return -1
 
 def _progress_bar(n_steps: int) -> object:
     """A tqdm bar of the march's steps on stderr."""
@@ -357,19 +351,17 @@ class _BatchRun:
         self.yl, self.prog = yl, prog
         self.u, self.sigs = np.zeros((N, na)), np.zeros((N, len(prog.names)))
         self.xh, self.hist = np.zeros((N, ns)), np.zeros((N, ns))
-        self.stats = np.zeros(2, dtype=np.int64)
+        self.stats = np.array([0, 0, -1], dtype=np.int64)
         self.stop = -1
-        self.early = _EarlyStop(divlim, forced_end)
         dt = float(time[1] - time[0]) if N > 1 else 1.0
         self.kern = _leaf_function(prog, (yl, self.hist, h, self.u, self.sigs, time),
-                                   (tol, maxit, self.stats, orders, self.xh, dt, hr))
+                                   (tol, maxit, self.stats, orders, self.xh, dt, hr)
+                                   + _early_stop(divlim, forced_end, ns))
 
     def leaf(self, lo: int, hi: int) -> None:
-        """March steps lo..hi-1, then the early-stop test (as in :func:`march`)."""
+        """March steps lo..hi-1 (to the early stop, as in :func:`march`)."""
         self.kern(lo, hi)
-        stop = self.early.check(self.xh, lo, hi)
-        if stop >= 0:
-            self.stop = stop
+        self.stop = int(self.stats[2])
 
     def result(self) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
         if self.stop >= 0:
