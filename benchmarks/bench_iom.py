@@ -72,16 +72,37 @@ def bench_vs_lsoda(repeats: int = 5) -> None:
 
 
 def bench_growth(repeats: int = 3) -> None:
-    ns, ts = [], []
-    for p in range(13, 21):
-        n = 2**p
-        deck = dr.load_deck(SOFT, {"TIMEF.1.TWF": n * 1e-3, "SWITCH.SW.TOFF": (n - 1000) * 1e-3})
-        dr.run(deck)
-        ts.append(best_of(lambda deck=deck: dr.run(deck), repeats if p < 18 else 1))
-        ns.append(n)
-    slope = np.polyfit(np.log(ns), np.log(ts), 1)[0]
-    rows = ", ".join(f"2^{int(np.log2(n))}: {t * 1e3:.0f} ms" for n, t in zip(ns, ts, strict=True))
-    print(f"[2] run time vs steps: {rows}  ->  exponent {slope:.2f} (goal near 1.0)")
+    from dynresp_py.solvers import iom
+
+    march = iom.march
+    spent = [0.0]
+
+    def timed_march(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202 - the march's share of each run
+        t = time.perf_counter()
+        out = march(*args, **kwargs)
+        spent[0] = time.perf_counter() - t
+        return out
+
+    iom.march = timed_march
+    ns, ts, tm = [], [], []
+    try:
+        for p in range(13, 21):
+            n = 2**p
+            deck = dr.load_deck(SOFT, {"TIMEF.1.TWF": n * 1e-3, "SWITCH.SW.TOFF": (n - 1000) * 1e-3})
+            dr.run(deck)
+            best, best_m = np.inf, np.inf
+            for _ in range(repeats if p < 18 else 1):
+                best = min(best, best_of(lambda deck=deck: dr.run(deck), 1))
+                best_m = min(best_m, spent[0])
+            ns.append(n)
+            ts.append(best)
+            tm.append(best_m)
+    finally:
+        iom.march = march
+    for what, t_of in (("run time", ts), ("of which the march", tm)):
+        slope = np.polyfit(np.log(ns), np.log(t_of), 1)[0]
+        rows = ", ".join(f"2^{int(np.log2(n))}: {t * 1e3:.0f} ms" for n, t in zip(ns, t_of, strict=True))
+        print(f"[2] {what} vs steps: {rows}  ->  exponent {slope:.2f} (goal near 1.0)")
 
 
 MEM_CHILD = r"""

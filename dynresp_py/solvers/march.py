@@ -31,6 +31,17 @@ from numba import njit
 from ..nonlinear.elements import H_ACT, H_K, H_SENS, H_SIG, Program, commit_nodes_inline, eval_nodes_inline
 
 LEAF = 1024
+"""Leaf length (steps) for one sensor and one actuator; see :func:`leaf_size`."""
+MIN_LEAF = 256
+
+
+def leaf_size(ns: int, na: int) -> int:
+    """The default leaf length for ``ns`` sensors and ``na`` actuators: a leaf costs ns na leaf / 2
+    multiply-adds per step and an FFT node (ns + na) transforms, so the leaf shrinks as the channel
+    pairs grow: ``LEAF`` / 2^ceil(log2(ns na)), not below ``MIN_LEAF`` (measured: one pair, 512 to
+    2048 equally fast; 33 actuators, 128 to 256 fastest)."""
+    pairs = max(1, ns * na)
+    return max(MIN_LEAF, LEAF >> (pairs - 1).bit_length())
 
 
 def _sensor_value(x: float, xh: np.ndarray, n: int, s: int, order: int, dt: float) -> float:
@@ -218,7 +229,7 @@ def _python_leaf(prog: Program) -> Callable[..., None]:
 
 
 def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: float = 1e-11,
-          maxit: int = 25, leaf: int = LEAF,
+          maxit: int = 25, leaf: int | None = None,
           orders: np.ndarray | None = None, divlim: float | None = None,
           forced_end: int = 0, spectra: dict | None = None,
           progress: bool = False) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
@@ -233,10 +244,12 @@ def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: f
     Early stop: with ``divlim``, once a sensor's displacement exceeds ``divlim`` times its peak over
     the forced part (samples 0 .. ``forced_end`` - 1), checked at every step, the march
     stops: the statistics hold ``stop_index`` (the first sample not marched; -1 when it ran to the
-    end) and ``u`` and ``sigs`` are 0 from there on.
+    end) and ``u`` and ``sigs`` are 0 from there on. ``leaf``: the leaf length in steps (default
+    :func:`leaf_size`).
     """
     N, ns = yl.shape
     na = h.shape[2]
+    leaf = leaf_size(ns, na) if leaf is None else leaf
     S = len(prog.names)
     u = np.zeros((N, na))
     sigs = np.zeros((N, S))
@@ -372,7 +385,7 @@ class _BatchRun:
 
 
 def march_batch(yls: list[np.ndarray], h: np.ndarray, progs: list[Program], time: np.ndarray,
-                tol: float = 1e-11, maxit: int = 25, leaf: int = LEAF, orders: np.ndarray | None = None,
+                tol: float = 1e-11, maxit: int = 25, leaf: int | None = None, orders: np.ndarray | None = None,
                 divlims: list[float | None] | None = None, forced_ends: list[int] | None = None,
                 spectra: dict | None = None) -> list[tuple[np.ndarray, np.ndarray, dict[str, int]]]:
     """:func:`march` for several runs that share the impulse responses ``h`` (one linear block):
@@ -386,6 +399,7 @@ def march_batch(yls: list[np.ndarray], h: np.ndarray, progs: list[Program], time
         return []
     N, ns = yls[0].shape
     na = h.shape[2]
+    leaf = leaf_size(ns, na) if leaf is None else leaf
     orders = np.zeros(ns, dtype=np.int64) if orders is None else np.asarray(orders, dtype=np.int64)
     divlims = divlims if divlims is not None else [None] * R
     forced_ends = forced_ends if forced_ends is not None else [0] * R
