@@ -6,7 +6,8 @@
    several repeats is taken for both, so a load on the shared machine hits both alike.
    (goal of issue 14: >= 40x).
 2. The growth of the run time from 2^13 to 2^20 steps (least-squares exponent of time vs N;
-   goal near 1.0; the march's divide and conquer is N log^2 N, the FFTs N log N).
+   goal near 1.0; the march's divide and conquer is N log^2 N, the FFTs N log N), and of the
+   march's own share of each run (timed around ``solvers.iom.march``).
 3. Peak memory of a 50-mode, 2^20-step run and its save (goal < 2 GiB), measured in a child
    process (``ru_maxrss``) so the parent's arrays do not count.
 
