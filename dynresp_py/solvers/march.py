@@ -13,7 +13,9 @@ convergence in DT instead of first).
 
 The history sum is done by divide and conquer on a power-of-two grid: the
 contribution of u[l:mid] to s[mid:r] is one FFT convolution, the leaves (``leaf``
-steps) are marched directly in a compiled kernel. The cost grows as N log^2 N.
+steps) are marched directly in a compiled kernel, where the history from the leaf's own
+earlier steps is one contiguous (vectorized) dot product per step with h reversed. The
+cost grows as N log^2 N (the FFT nodes) plus N ``leaf`` / 2 multiply-adds (the leaves).
 
 Layer 5 (tests/test_layers.py): imported within ``solvers`` and by io and the layers above.
 """
@@ -26,9 +28,20 @@ from collections.abc import Callable
 import numpy as np
 from numba import njit
 
-from ..nonlinear.elements import H_ACT, H_K, H_SENS, H_SIG, Program, commit_nodes, eval_nodes
+from ..nonlinear.elements import H_ACT, H_K, H_SENS, H_SIG, Program, commit_nodes_inline, eval_nodes_inline
 
-LEAF = 256
+LEAF = 1024
+"""Leaf length (steps) for one sensor and one actuator; see :func:`leaf_size`."""
+MIN_LEAF = 256
+
+
+def leaf_size(ns: int, na: int) -> int:
+    """The default leaf length for ``ns`` sensors and ``na`` actuators: a leaf costs ns na leaf / 2
+    multiply-adds per step and an FFT node (ns + na) transforms, so the leaf shrinks as the channel
+    pairs grow: ``LEAF`` / 2^ceil(log2(ns na)), not below ``MIN_LEAF`` (measured: one pair, 512 to
+    2048 equally fast; 33 actuators, 128 to 256 fastest)."""
+    pairs = max(1, ns * na)
+    return max(MIN_LEAF, LEAF >> (pairs - 1).bit_length())
 
 
 def _sensor_value(x: float, xh: np.ndarray, n: int, s: int, order: int, dt: float) -> float:
@@ -48,15 +61,52 @@ def _sensor_value(x: float, xh: np.ndarray, n: int, s: int, order: int, dt: floa
 _sensor_value_jit = njit(cache=True, error_model="numpy", inline="always")(_sensor_value)
 
 
+def _dot_tail(x: np.ndarray, y: np.ndarray, k: int) -> float:
+    """``sum_j x[len(x) - k + j] * y[j]`` for j < k: the in-leaf history of one step, a
+    contiguous dot product (compiled with re-association allowed, so that it is vectorized)."""
+    xs = x[x.shape[0] - k:]  # a slice indexed from 0: no negative-index test, so the loop vectorizes
+    acc = 0.0
+    for j in range(k):
+        acc += xs[j] * y[j]
+    return acc
+
+
+_dot_tail_jit = njit(cache=True, error_model="numpy", fastmath={"reassoc", "contract"})(_dot_tail)
+
+
+def _dot_tail_py(x: np.ndarray, y: np.ndarray, k: int) -> float:
+    """:func:`_dot_tail` for the Python fallback (numpy)."""
+    return float(np.dot(x[x.shape[0] - k:], y[:k])) if k > 0 else 0.0
+
+
+def _reversed_h(h: np.ndarray, leaf: int) -> np.ndarray:
+    """``hr`` (ns, na, leaf) with ``hr[s, a, i] = h[leaf - i, s, a]`` (lags leaf .. 1; 0 beyond
+    ``h``'s length): the in-leaf kernel as contiguous rows, so that the history of step l + k of a
+    leaf is ``hr[s, a, leaf - k:] . u[l:l + k, a]``."""
+    N, ns, na = h.shape
+    hr = np.zeros((ns, na, leaf))
+    m = min(leaf, N - 1)
+    if m > 0:
+        hr[:, :, leaf - m:] = np.transpose(h[m:0:-1], (1, 2, 0))
+    return hr
+
+
 def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, u: np.ndarray,
                sigs: np.ndarray, time: np.ndarray, ip: np.ndarray, fp: np.ndarray, ws: np.ndarray,
                tol: float, maxit: int, stats: np.ndarray, orders: np.ndarray, xh: np.ndarray,
-               dt: float) -> None:
+               dt: float, hr: np.ndarray, peak: np.ndarray, divlim: float, fe: int) -> None:
     """March steps l..r-1 (see the module docstring); ``_EVAL`` / ``_COMMIT`` are the graph kernels.
 
     ``yl``, ``hist`` and ``h`` are for the sensors' displacements; a VELO or ACCE sensor is the
     BDF2 derivative of its marched displacement history ``xh`` (filled here), so that its kernel
-    has no jump at t = 0 and the march stays second order in DT.
+    has no jump at t = 0 and the march stays second order in DT. ``hr`` is h reversed
+    (:func:`_reversed_h`, r - l <= its length): the history from the leaf's own earlier steps
+    is one contiguous dot product per sensor and actuator (``_DOT``) of ``hr`` with ``ub``, the
+    leaf's inputs per actuator.
+
+    Early stop (``divlim`` > 0 and ``fe`` > 0): ``peak`` (ns,) is the running peak of each
+    sensor's displacement over samples 0 .. fe - 1; from sample fe on, once a displacement
+    exceeds ``divlim`` times its peak, ``stats[2]`` = the next sample and the march returns.
 
     It is one piece because it is the numba kernel of the march: the inner loop (convolution
     history, fixed-point iterations, graph evaluation and commit of each step) is compiled as a
@@ -73,13 +123,13 @@ def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, 
     gp = np.empty(na)
     res = np.empty(na)
     jac = np.empty((na, na))
+    ub = np.empty((na, hr.shape[2]))
     for n in range(l, r):
         t = time[n]
         for s in range(ns):
             acc = yl[n, s] + hist[n, s]
-            for m in range(l, n):
-                for a in range(na):
-                    acc += h[n - m, s, a] * u[m, a]
+            for a in range(na):
+                acc += _DOT(hr[s, a], ub[a], n - l)
             base[s] = acc
         for a in range(na):
             if n > 1:
@@ -137,17 +187,29 @@ def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, 
         # the last evaluation was at uk (its trial states are in place): commit it
         for a in range(na):
             u[n, a] = g[a]
+            ub[a, n - l] = g[a]
         for k in range(K):
             sigs[n, k] = ws[o_sig + k]
         _COMMIT(ip, ws)
         stats[0] = max(stats[0], it)
         if it >= maxit:
             stats[1] += 1
+        if divlim > 0.0 and fe > 0:
+            if n < fe:
+                for s in range(ns):
+                    peak[s] = max(peak[s], abs(xh[n, s]))
+            else:
+                for s in range(ns):
+                    if peak[s] > 0.0 and abs(xh[n, s]) > divlim * peak[s]:
+                        stats[2] = n + 1
+                if stats[2] >= 0:
+                    return
 
 
-_EVAL = eval_nodes
-_COMMIT = commit_nodes
+_EVAL = eval_nodes_inline
+_COMMIT = commit_nodes_inline
 _SENSOR = _sensor_value_jit
+_DOT = _dot_tail_jit
 _leaf = njit(cache=True, error_model="numpy")(_leaf_body)
 
 
@@ -163,11 +225,11 @@ def _python_leaf(prog: Program) -> Callable[..., None]:
         prog.commit(last_t[0])  # the step's time: every commit follows an evaluation at that time
 
     return types.FunctionType(_leaf_body.__code__, dict(globals(), _EVAL=eval_fn, _COMMIT=commit_fn,
-                                                        _SENSOR=_sensor_value))
+                                                        _SENSOR=_sensor_value, _DOT=_dot_tail_py))
 
 
 def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: float = 1e-11,
-          maxit: int = 25, leaf: int = LEAF,
+          maxit: int = 25, leaf: int | None = None,
           orders: np.ndarray | None = None, divlim: float | None = None,
           forced_end: int = 0, spectra: dict | None = None,
           progress: bool = False) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
@@ -180,12 +242,14 @@ def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: f
     (N, S) every signal (increments when preloaded) and iteration statistics.
 
     Early stop: with ``divlim``, once a sensor's displacement exceeds ``divlim`` times its peak over
-    the forced part (samples 0 .. ``forced_end`` - 1), checked after every leaf of steps, the march
+    the forced part (samples 0 .. ``forced_end`` - 1), checked at every step, the march
     stops: the statistics hold ``stop_index`` (the first sample not marched; -1 when it ran to the
-    end) and ``u`` and ``sigs`` are 0 from there on.
+    end) and ``u`` and ``sigs`` are 0 from there on. ``leaf``: the leaf length in steps (default
+    :func:`leaf_size`).
     """
     N, ns = yl.shape
     na = h.shape[2]
+    leaf = leaf_size(ns, na) if leaf is None else leaf
     S = len(prog.names)
     u = np.zeros((N, na))
     sigs = np.zeros((N, S))
@@ -193,20 +257,16 @@ def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: f
     xh = np.zeros((N, ns))
     dt = float(time[1] - time[0]) if N > 1 else 1.0
     hist = np.zeros((N, ns))
-    stats = np.zeros(2, dtype=np.int64)
-    leaf_fn = _leaf_function(prog, (yl, hist, h, u, sigs, time), (tol, maxit, stats, orders, xh, dt))
+    stats = np.array([0, 0, -1], dtype=np.int64)  # max iterations, unconverged steps, stop index
+    leaf_fn = _leaf_function(prog, (yl, hist, h, u, sigs, time),
+                             (tol, maxit, stats, orders, xh, dt, _reversed_h(h, leaf))
+                             + _early_stop(divlim, forced_end, ns))
     top = leaf
     while top < N:
         top *= 2
     cache: dict[int, np.ndarray] = {} if spectra is None else spectra
     bar = _progress_bar(N) if progress else None
     state = {"stop": -1}
-    early = _EarlyStop(divlim, forced_end)
-
-    def check(lo: int, hi: int) -> None:
-        stop = early.check(xh, lo, hi)
-        if stop >= 0:
-            state["stop"] = stop
 
     def spectrum(L: int) -> np.ndarray:
         return _h_spectrum(h, L, cache)
@@ -216,7 +276,7 @@ def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: f
             return
         if hi - lo <= leaf:
             leaf_fn(lo, min(hi, N))
-            check(lo, min(hi, N))
+            state["stop"] = int(stats[2])
             if bar is not None:
                 bar.update(min(hi, N) - lo)
             return
@@ -236,9 +296,6 @@ def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: f
         u[stop:] = 0.0
         sigs[stop:] = 0.0
     return u, sigs, {"max_iterations": int(stats[0]), "unconverged_steps": int(stats[1]), "stop_index": stop}
-
-
-
 
 
 def _h_spectrum(h: np.ndarray, L: int, cache: dict[int, np.ndarray]) -> np.ndarray:
@@ -267,37 +324,25 @@ def _add_history(hist: np.ndarray, Hs: np.ndarray, u: np.ndarray, lo: int, mid: 
 def _leaf_function(prog: Program, arrays: tuple, settings: tuple) -> Callable[[int, int], None]:
     """The leaf of the march over steps lo..hi-1: the compiled ``_leaf``, or the same body run by
     Python when the program holds USERFUN elements. ``arrays`` = (yl, hist, h, u, sigs, time) and
-    ``settings`` = (tol, maxit, stats, orders, xh, dt), as :func:`_leaf_body` takes them."""
+    ``settings`` = (tol, maxit, stats, orders, xh, dt, hr, peak, divlim, fe), as :func:`_leaf_body`
+    takes them."""
     yl, hist, h, u, sigs, time = arrays
-    tol, maxit, stats, orders, xh, dt = settings
+    tol, maxit, stats, orders, xh, dt, hr, peak, divlim, fe = settings
     body = _python_leaf(prog) if prog.has_user else _leaf
 
     def leaf_fn(lo: int, hi: int) -> None:
-        body(lo, hi, yl, hist, h, u, sigs, time, prog.ip, prog.fp, prog.ws, tol, maxit, stats, orders, xh, dt)
+        body(lo, hi, yl, hist, h, u, sigs, time, prog.ip, prog.fp, prog.ws, tol, maxit, stats, orders, xh, dt, hr,
+             peak, divlim, fe)
 
     return leaf_fn
 
 
-class _EarlyStop:
-    """The early stop of the march (TIMEF DIVLIM): once a sensor's displacement exceeds ``divlim``
-    times its peak over the forced part (samples 0 .. ``forced_end`` - 1)."""
+def _early_stop(divlim: float | None, forced_end: int, ns: int) -> tuple[np.ndarray, float, int]:
+    """The early-stop settings of :func:`_leaf_body` (TIMEF DIVLIM): the running peaks (ns,) of the
+    forced part, the limit factor (-1: no early stop) and the forced part's length in samples."""
+    on = divlim is not None and forced_end > 0
+    return np.zeros(ns), float(divlim) if on else -1.0, int(forced_end) if on else 0
 
-    def __init__(self, divlim: float | None, forced_end: int) -> None:
-        self.divlim, self.forced_end = divlim, forced_end
-        self.limit: np.ndarray | None = None
-
-    def check(self, xh: np.ndarray, lo: int, hi: int) -> int:
-        """After the leaf lo..hi-1: the first sample not to march (-1 to go on)."""
-        fe = self.forced_end
-        if self.divlim is None or hi <= fe or fe <= 0:
-            return -1
-        if self.limit is None:
-            fpk = np.max(np.abs(xh[:fe]), axis=0)
-            self.limit = np.where(fpk > 0, self.divlim * fpk, np.inf)
-        over = np.abs(xh[max(lo, fe):hi]) > self.limit
-        if over.any():
-            return max(lo, fe) + int(np.nonzero(over.any(axis=1))[0][0]) + 1
-        return -1
 
 def _progress_bar(n_steps: int) -> object:
     """A tqdm bar of the march's steps on stderr."""
@@ -312,26 +357,24 @@ def _progress_bar(n_steps: int) -> object:
 class _BatchRun:
     """The state of one run of :func:`march_batch`: its arrays, leaf and early-stop test."""
 
-    def __init__(self, yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: float, maxit: int,
-                 orders: np.ndarray, divlim: float | None, forced_end: int) -> None:
+    def __init__(self, yl: np.ndarray, h: np.ndarray, hr: np.ndarray, prog: Program, time: np.ndarray, tol: float,
+                 maxit: int, orders: np.ndarray, divlim: float | None, forced_end: int) -> None:
         N, ns = yl.shape
         na = h.shape[2]
         self.yl, self.prog = yl, prog
         self.u, self.sigs = np.zeros((N, na)), np.zeros((N, len(prog.names)))
         self.xh, self.hist = np.zeros((N, ns)), np.zeros((N, ns))
-        self.stats = np.zeros(2, dtype=np.int64)
+        self.stats = np.array([0, 0, -1], dtype=np.int64)
         self.stop = -1
-        self.early = _EarlyStop(divlim, forced_end)
         dt = float(time[1] - time[0]) if N > 1 else 1.0
         self.kern = _leaf_function(prog, (yl, self.hist, h, self.u, self.sigs, time),
-                                   (tol, maxit, self.stats, orders, self.xh, dt))
+                                   (tol, maxit, self.stats, orders, self.xh, dt, hr)
+                                   + _early_stop(divlim, forced_end, ns))
 
     def leaf(self, lo: int, hi: int) -> None:
-        """March steps lo..hi-1, then the early-stop test (as in :func:`march`)."""
+        """March steps lo..hi-1 (to the early stop, as in :func:`march`)."""
         self.kern(lo, hi)
-        stop = self.early.check(self.xh, lo, hi)
-        if stop >= 0:
-            self.stop = stop
+        self.stop = int(self.stats[2])
 
     def result(self) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
         if self.stop >= 0:
@@ -342,7 +385,7 @@ class _BatchRun:
 
 
 def march_batch(yls: list[np.ndarray], h: np.ndarray, progs: list[Program], time: np.ndarray,
-                tol: float = 1e-11, maxit: int = 25, leaf: int = LEAF, orders: np.ndarray | None = None,
+                tol: float = 1e-11, maxit: int = 25, leaf: int | None = None, orders: np.ndarray | None = None,
                 divlims: list[float | None] | None = None, forced_ends: list[int] | None = None,
                 spectra: dict | None = None) -> list[tuple[np.ndarray, np.ndarray, dict[str, int]]]:
     """:func:`march` for several runs that share the impulse responses ``h`` (one linear block):
@@ -356,10 +399,13 @@ def march_batch(yls: list[np.ndarray], h: np.ndarray, progs: list[Program], time
         return []
     N, ns = yls[0].shape
     na = h.shape[2]
+    leaf = leaf_size(ns, na) if leaf is None else leaf
     orders = np.zeros(ns, dtype=np.int64) if orders is None else np.asarray(orders, dtype=np.int64)
     divlims = divlims if divlims is not None else [None] * R
     forced_ends = forced_ends if forced_ends is not None else [0] * R
-    runs = [_BatchRun(yls[r], h, progs[r], time, tol, maxit, orders, divlims[r], forced_ends[r]) for r in range(R)]
+    hr = _reversed_h(h, leaf)
+    runs = [_BatchRun(yls[r], h, hr, progs[r], time, tol, maxit, orders, divlims[r], forced_ends[r])
+            for r in range(R)]
     cache: dict[int, np.ndarray] = {} if spectra is None else spectra
     top = leaf
     while top < N:
