@@ -17,12 +17,14 @@ from dynresp_py.solvers.diagnostics import CONFIDENCE, _t_quantile, dominant_fre
 
 
 def _reference(s: np.ndarray, dt: float) -> float:
-    """The definition: linear trend by polyfit, Hann window, numpy's rfft zero-padded 8x, parabola on
-    the log magnitudes around the largest bin."""
+    """The definition: linear trend by polyfit, Hann window, numpy's rfft zero-padded to the first
+    length from 8 n up with small prime factors, parabola on the log magnitudes around the largest bin."""
+    from scipy.fft import next_fast_len
+
     n = s.size
     t = np.arange(n)
     x = s - np.polyval(np.polyfit(t, s, 1), t)
-    nf = 8 * n
+    nf = next_fast_len(8 * n, real=True)
     spec = np.abs(np.fft.rfft(x * np.hanning(n), n=nf))
     k = int(np.argmax(spec[1:]) + 1)
     if k <= 1 or k >= spec.size - 1:
@@ -62,7 +64,7 @@ def test_dominant_frequency_of_a_tone_with_trend(f: float) -> None:
     dt = 1e-3
     t = np.arange(3000) * dt
     s = np.sin(2 * np.pi * f * t + 0.3) + 5.0 * t - 2.0
-    # Hann window, 8x padded grid, parabola on log magnitudes: for a tone of 10+ cycles the error is a
+    # Hann window, >= 8x padded grid, parabola on log magnitudes: for a tone of 10+ cycles the error is a
     # few 1e-5 of an unpadded bin (leakage of the negative frequency); 1e-3 of a bin bounds it
     assert dominant_frequency(s, dt) == pytest.approx(f, abs=1e-3 / (t.size * dt))
 

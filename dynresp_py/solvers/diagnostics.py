@@ -274,18 +274,19 @@ def _t_quantile(dof: float) -> float:
 
 def dominant_frequency(s: np.ndarray, dt: float) -> float:
     """The frequency (Hz) of the largest peak of the spectrum of ``s`` (mean and linear trend removed,
-    Hann window, zero-padded 8x, parabolic interpolation of the peak); 0 for a signal without one.
+    Hann window, zero-padded to at least 8x, parabolic interpolation of the peak); 0 for a signal
+    without one.
 
-    The trend is removed in closed form and the padded transform is scipy's real FFT (the same padded
-    grid as numpy's, so the same peak to roundoff, at about half the cost of a polynomial fit and
-    numpy's FFT)."""
+    The trend is removed in closed form and the padded transform is scipy's real FFT, of the first
+    length from 8 n up whose prime factors are small (a zone of a length with a large prime factor
+    would otherwise take a slow transform)."""
     n = s.size
     if n < 8:
         return 0.0
     x = _detrend(np.asarray(s, dtype=float))
     if not np.any(x):
         return 0.0
-    nf = 8 * n
+    nf = _sfft.next_fast_len(8 * n, real=True)  # at least 8x padded, of a length with small factors only
     spec = np.abs(_sfft.rfft(x * _hann(n), n=nf))
     k = int(np.argmax(spec[1:]) + 1)
     if k <= 1 or k >= spec.size - 1:
