@@ -230,8 +230,10 @@ class _Solver:
 
 
 @njit(cache=True, error_model="numpy")
-def _lagrange4(Xf: np.ndarray, known: np.ndarray, at: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
-    """out[i] = the cubic through Xf at the 4 known indices nearest at[i] (2 each side where there are)."""
+def _lagrange4(Xf: np.ndarray, known: np.ndarray, at: np.ndarray, out: np.ndarray,
+               rows: np.ndarray) -> None:  # pragma: no cover (compiled)
+    """out[rows[i]] = the cubic through Xf at the 4 known indices nearest at[i] (2 each side where
+    there are). ``out`` may be ``Xf`` itself when no ``at`` is a known index (filled in place)."""
     nk = known.size
     for i in range(at.size):
         t = float(at[i])
@@ -244,6 +246,9 @@ def _lagrange4(Xf: np.ndarray, known: np.ndarray, at: np.ndarray, out: np.ndarra
             else:
                 hi = mid
         j = min(max(lo - 2, 0), nk - 4)
+        r = rows[i]
+        for c in range(Xf.shape[1]):
+            out[r, c] = 0.0
         for p in range(4):
             wp = 1.0
             xp = float(known[j + p])
@@ -253,16 +258,25 @@ def _lagrange4(Xf: np.ndarray, known: np.ndarray, at: np.ndarray, out: np.ndarra
                     wp *= (t - xq) / (xp - xq)
             row = known[j + p]
             for c in range(Xf.shape[1]):
-                out[i, c] += wp * Xf[row, c]
+                out[r, c] += wp * Xf[row, c]
 
 
 def _cubic_at(X: np.ndarray, known: np.ndarray, at: np.ndarray) -> np.ndarray:
     """The local cubic (Lagrange through the 4 nearest known points: 2 on each side where there are)
     of X (nf, ...) on the sorted indices ``known``, evaluated at the indices ``at``."""
     Xf = X.reshape(X.shape[0], -1)
-    out = np.zeros((at.size, Xf.shape[1]), dtype=X.dtype)
-    _lagrange4(Xf, known.astype(np.int64), at.astype(np.int64), out)
+    out = np.empty((at.size, Xf.shape[1]), dtype=X.dtype)
+    at = at.astype(np.int64)
+    _lagrange4(Xf, known.astype(np.int64), at, out, np.arange(at.size, dtype=np.int64))
     return out.reshape((at.size,) + X.shape[1:])
+
+
+def _fill_cubic(X: np.ndarray, known: np.ndarray, at: np.ndarray) -> None:
+    """X[at] = :func:`_cubic_at` (X, known, at), written in place (no temporary of X's size);
+    ``at`` and ``known`` are disjoint."""
+    Xf = X.reshape(X.shape[0], -1)
+    at = at.astype(np.int64)
+    _lagrange4(Xf, known.astype(np.int64), at, Xf, at)
 
 
 def frequency_responses(model: Model, omega: np.ndarray, rhs: np.ndarray, tol: float = FRF_TOL,
@@ -309,7 +323,7 @@ def frequency_responses(model: Model, omega: np.ndarray, rhs: np.ndarray, tol: f
         lo, hi = np.r_[lo[bad], mid[bad]], np.r_[mid[bad], hi[bad]]
     todo = np.nonzero(~known)[0]
     if todo.size:
-        X[todo] = _cubic_at(X, np.nonzero(known)[0], todo)
+        _fill_cubic(X, np.nonzero(known)[0], todo)
     return X, solve.count
 
 
@@ -401,9 +415,9 @@ def run_model(model: Model, cache: LinearBlockCache | None = None, check_core: b
     w = model.window
     lb = cache.get(model) if cache is not None else solve_linear_block(model)
     core = _checked_core(model, lb, check_core)
-    xl, yl_w, yl = _external_response(model, lb)
+    ext, yl_w, yl = _external_response(model, lb)
     prog, u, sigs, stats, divlim = _march_model(model, lb, yl)
-    xi, y_reb = _rebuild(lb, xl, yl_w, u, w.n)
+    xi, y_reb = _rebuild(lb, ext, yl_w, u, w.n)
     return _assemble(model, lb, prog, sigs, stats, core, xi, y_reb, divlim, t_start)
 
 
@@ -431,12 +445,13 @@ def run_models(models: list[Model], cache: LinearBlockCache | None = None,
                 out[i] = run_model(model, cache, check_core)
                 continue
             core = _checked_core(model, lb, check_core)
-            xl, yl_w, yl = _external_response(model, lb)
+            ext, yl_w, yl = _external_response(model, lb)
             prog, time = compile_graph(model.graph), model.window.time
             reset_users(prog)
             apply_preloads(prog, model.graph, model.window.t0)
             t_force = max((f.t_end for f in model.forces), default=time[0])
-            todo.append((i, dict(core=core, xl=xl, yl_w=yl_w, yl=yl, prog=prog, t0=t0, divlim=_divergence_limit(model),
+            todo.append((i, dict(core=core, ext=ext, yl_w=yl_w, yl=yl, prog=prog, t0=t0,
+                                 divlim=_divergence_limit(model),
                                  forced_end=int(np.searchsorted(time, t_force, side="right")))))
         except Exception as e:  # noqa: BLE001 - recorded for this run, the others go on
             out[i] = e
@@ -456,7 +471,7 @@ def _march_and_finish(models: list[Model], lb: LinearBlock, todo: list[tuple[int
         model = models[i]
         try:
             _check_finite(sigs, model.window.time)
-            xi, y_reb = _rebuild(lb, t["xl"], t["yl_w"], u, model.window.n)
+            xi, y_reb = _rebuild(lb, t["ext"], t["yl_w"], u, model.window.n)
             out[i] = _assemble(model, lb, t["prog"], sigs, stats, t["core"], xi, y_reb, t["divlim"], t["t0"])
         except Exception as e:  # noqa: BLE001 - recorded for this run, the others go on
             out[i] = e
@@ -474,27 +489,53 @@ def _checked_core(model: Model, lb: LinearBlock, check_core: bool) -> diagnostic
     return lb.core
 
 
-def _external_response(model: Model, lb: LinearBlock) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The modal spectra of the response to the external forces and gusts ``xl`` (nf, n), the
-    sensors' spectra ``yl_w`` (nf, ns, with the VELO / ACCE factors) and their displacement
-    signals ``yl`` (N, ns) for the march (which works on displacements)."""
+@dataclass
+class External:
+    """The external excitation of a run in the frequency domain, kept small: the spectra of the
+    DFORCE samples (the modal response to each is ``lb.xd[:, :, d] F``, formed only in the rebuild,
+    a block of modes at a time) and, only when the deck has a GUST or MODEIC, their modal response
+    spectra ``extra`` (nf, n)."""
+
+    forces: list[tuple[int, np.ndarray]]  # (index into lb.force_dofs, rfft of the samples (nf,))
+    extra: np.ndarray | None  # (nf, n) complex: A^-1 of the gust and initial-condition forces, or None
+
+    def modal_block(self, lb: LinearBlock, c0: int, c1: int) -> np.ndarray:
+        """The modal spectra (nf, c1 - c0) of modes c0..c1-1 of the response to the excitation."""
+        if self.extra is not None:
+            x = self.extra[:, c0:c1].copy()
+        else:
+            x = np.zeros((lb.omega.size, c1 - c0), dtype=complex)
+        for d, F in self.forces:
+            x += lb.xd[:, c0:c1, d] * F[:, None]
+        return x
+
+
+def _external_response(model: Model, lb: LinearBlock) -> tuple[External, np.ndarray, np.ndarray]:
+    """The excitation's spectra (:class:`External`: never a DFORCE run's (nf, n) modal spectra), the
+    sensors' spectra ``yl_w`` (nf, ns, with the VELO / ACCE factors) and their displacement signals
+    ``yl`` (N, ns) for the march (which works on displacements)."""
     N = model.window.n
-    xl = np.zeros((lb.omega.size, model.n), dtype=complex)
-    for f in model.forces:
-        d = lb.force_dofs.index(f.dof)
-        xl += lb.xd[:, :, d] * sfft.rfft(f.samples)[:, None]
+    forces = [(lb.force_dofs.index(f.dof), sfft.rfft(f.samples)) for f in model.forces]
+    extra = None
     if model.gust is not None:  # GUST: A^-1 q Q_hg W_g / V (solvers/gust.py)
         from .gust import gust_response
 
-        xl += gust_response(model, lb.omega)
+        extra = gust_response(model, lb.omega)
     if model.initial is not None:  # MODEIC: the equivalent impulse (solvers/initial.py)
         from .initial import initial_response
 
-        xl += initial_response(model, lb.omega)
-    yl_disp_w = lb.sensor_displacements(xl)  # the march works on displacements
+        x0 = initial_response(model, lb.omega)
+        extra = x0 if extra is None else extra + x0
+    ext = External(forces, extra)
+    ns = lb.crows.shape[0]
+    yl_disp_w = np.zeros((lb.omega.size, ns), dtype=complex)  # the march works on displacements
+    if extra is not None:
+        yl_disp_w += lb.sensor_displacements(extra)
+    for d, F in forces:
+        yl_disp_w += lb.sensor_displacements(lb.xd[:, :, d]) * F[:, None]
     yl_w = yl_disp_w * derivative_factors(lb.omega, lb.orders) if lb.orders.any() else yl_disp_w
     yl = sfft.irfft(yl_disp_w, n=N, axis=0)
-    return xl, yl_w, yl
+    return ext, yl_w, yl
 
 
 def _march_model(model: Model, lb: LinearBlock, yl: np.ndarray) -> tuple:
@@ -541,23 +582,33 @@ def _progress_wanted(n_steps: int) -> bool:
     return n_steps >= PROGRESS_STEPS and logging.getLogger("dynresp").isEnabledFor(logging.INFO)
 
 
-def _rebuild(lb: LinearBlock, xl: np.ndarray, yl_w: np.ndarray, u: np.ndarray,
+REBUILD_BYTES = 32 * 2**20
+"""The rebuild forms the modal spectra of this many bytes of modes at a time (nf x block, complex)."""
+
+
+def _rebuild(lb: LinearBlock, ext: External, yl_w: np.ndarray, u: np.ndarray,
              N: int) -> tuple[np.ndarray, np.ndarray]:
-    """Step 5: the final response in the frequency domain, ``X = xl + A^-1 B U`` and the sensors'
-    ``Y = yl + Y_LU U``, back to time by one inverse FFT over all their columns: ``xi`` (N, n) and
-    ``y_reb`` (N, ns). ``xl`` is overwritten (it becomes X)."""
-    n, ns = xl.shape[1], yl_w.shape[1]
+    """Step 5: the final response in the frequency domain, ``X = A^-1 (F + B U)`` and the sensors'
+    ``Y = yl + Y_LU U``, back to time by inverse FFTs: ``xi`` (N, n) and ``y_reb`` (N, ns).
+
+    ``X`` is formed a block of modes at a time (``REBUILD_BYTES``) and transformed into the
+    preallocated ``xi``: a long run never holds the (nf, n) modal spectra beside ``xi``."""
+    n, nf = lb.xb.shape[1], lb.omega.size
     U = sfft.rfft(u, axis=0)
-    Z = np.empty((xl.shape[0], n + ns), dtype=complex)
-    Z[:, :n] = xl
-    Z[:, n:] = yl_w
-    for a in range(U.shape[1]):  # one (nf, n) temporary at a time (memory of long runs)
-        Z[:, :n] += lb.xb[:, :, a] * U[:, a, None]
-        Z[:, n:] += lb.ylu[:, :, a] * U[:, a, None]
-    del xl
-    z = sfft.irfft(Z, n=N, axis=0)
-    del Z
-    return z[:, :n], z[:, n:]
+    Y = yl_w.copy()
+    for a in range(U.shape[1]):
+        Y += lb.ylu[:, :, a] * U[:, a, None]
+    y_reb = sfft.irfft(Y, n=N, axis=0)
+    del Y
+    xi = np.empty((N, n))
+    blk = max(1, min(n, int(REBUILD_BYTES // (16 * max(nf, 1)))))
+    for c0 in range(0, n, blk):
+        c1 = min(n, c0 + blk)
+        X = ext.modal_block(lb, c0, c1)
+        for a in range(U.shape[1]):
+            X += lb.xb[:, c0:c1, a] * U[:, a, None]
+        xi[:, c0:c1] = sfft.irfft(X, n=N, axis=0)
+    return xi, y_reb
 
 
 def _assemble(model: Model, lb: LinearBlock, prog: object, sigs: np.ndarray, stats: dict, core: dict,
