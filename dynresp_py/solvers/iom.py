@@ -119,73 +119,95 @@ FRF_TOL = 1e-8
 :func:`solve_linear_block`): far below the IOM's own discretization error (~1e-4 nRMS)."""
 ADAPTIVE_MIN_MODES = 6
 """Below this many modes an exact solve costs less than the interpolation's bookkeeping."""
-COARSE_STRIDE = 64
+COARSE_STRIDE = 256
 """The first grid of exactly solved frequencies: every ``COARSE_STRIDE``-th FFT frequency."""
+INTERP_POINTS = 8
+"""The interpolant between exactly solved frequencies: the polynomial (degree 7) through the
+``INTERP_POINTS`` nearest solved ones, half on each side where there are. Its error falls
+2^8 = 256x per halving of the spacing where the responses are smooth."""
 
 
 @njit(cache=True, error_model="numpy")
 def _solve_stack(omega: np.ndarray, GM: np.ndarray, GC: np.ndarray, GK: np.ndarray, coef: np.ndarray,
-                 idx: np.ndarray, B: np.ndarray, q: float, rhs: np.ndarray,
+                 idx: np.ndarray, Bre: np.ndarray, Bim: np.ndarray, q: float, rhs: np.ndarray,
                  X: np.ndarray) -> int:  # pragma: no cover (compiled)
     """X[f] = A(i omega_f)^-1 rhs with A = -omega^2 GM + i omega GC + GK - q sum_j coef[f, j] B[idx[f, j]]
     (the aerodynamic terms of :func:`dynresp_py.aero.base.q_terms`; coef has 0 columns without
-    aerodynamics), by LU with partial pivoting, one small matrix at a time (no (nf, n, n)
-    temporaries). Returns the index of the first exactly singular A, or -1."""
+    aerodynamics), B = Bre + i Bim (``Bim`` with 0 matrices when B is real, as for strips), by LU
+    with partial pivoting (the largest |a|^2 of the column), one small matrix at a time (no
+    (nf, n, n) temporaries). The matrix and the right-hand sides are held as real and imaginary
+    parts side by side, [A | rhs] (n, n + m), so that every row operation is a contiguous real loop.
+    Returns the index of the first exactly singular A, or -1."""
     nf = omega.size
     n = GM.shape[0]
     m = rhs.shape[1]
-    A = np.empty((n, n), dtype=np.complex128)
-    R = np.empty((n, m), dtype=np.complex128)
+    nw = n + m
+    Ar = np.empty((n, nw))
+    Ai = np.empty((n, nw))
     nj = coef.shape[1]
+    has_im = Bim.shape[0] > 0
     for f in range(nf):
         w = omega[f]
         w2 = w * w
         for i in range(n):
             for j in range(n):
-                A[i, j] = complex(GK[i, j] - w2 * GM[i, j], w * GC[i, j])
+                Ar[i, j] = GK[i, j] - w2 * GM[i, j]
+                Ai[i, j] = w * GC[i, j]
+            for j in range(m):
+                Ar[i, n + j] = rhs[i, j]
+                Ai[i, n + j] = 0.0
         for t in range(nj):
             cf = q * coef[f, t]
-            if cf != 0:
+            cr = cf.real
+            ci = cf.imag
+            if cr != 0.0 or ci != 0.0:
                 b = idx[f, t]
-                for i in range(n):
-                    for j in range(n):
-                        A[i, j] -= cf * B[b, i, j]
-        for i in range(n):
-            for j in range(m):
-                R[i, j] = rhs[i, j]
+                if has_im:
+                    for i in range(n):
+                        for j in range(n):
+                            br = Bre[b, i, j]
+                            bi = Bim[b, i, j]
+                            Ar[i, j] -= cr * br - ci * bi
+                            Ai[i, j] -= cr * bi + ci * br
+                else:
+                    for i in range(n):
+                        for j in range(n):
+                            br = Bre[b, i, j]
+                            Ar[i, j] -= cr * br
+                            Ai[i, j] -= ci * br
         for c in range(n):
             p = c
-            big = abs(A[c, c])
+            big = Ar[c, c] ** 2 + Ai[c, c] ** 2
             for r in range(c + 1, n):
-                a = abs(A[r, c])
+                a = Ar[r, c] ** 2 + Ai[r, c] ** 2
                 if a > big:
                     big = a
                     p = r
             if not big > 0.0:
                 return f
             if p != c:
-                for j in range(n):
-                    t = A[c, j]
-                    A[c, j] = A[p, j]
-                    A[p, j] = t
-                for j in range(m):
-                    t = R[c, j]
-                    R[c, j] = R[p, j]
-                    R[p, j] = t
-            inv = 1.0 / A[c, c]
+                for j in range(c, nw):
+                    t = Ar[c, j]
+                    Ar[c, j] = Ar[p, j]
+                    Ar[p, j] = t
+                    t = Ai[c, j]
+                    Ai[c, j] = Ai[p, j]
+                    Ai[p, j] = t
+            pr = Ar[c, c] / big  # 1 / pivot
+            pi = -Ai[c, c] / big
             for r in range(c + 1, n):
-                lf = A[r, c] * inv
-                if lf != 0:
-                    for j in range(c + 1, n):
-                        A[r, j] -= lf * A[c, j]
-                    for j in range(m):
-                        R[r, j] -= lf * R[c, j]
+                lr = Ar[r, c] * pr - Ai[r, c] * pi
+                li = Ar[r, c] * pi + Ai[r, c] * pr
+                if lr != 0.0 or li != 0.0:
+                    for j in range(c + 1, nw):
+                        Ar[r, j] -= lr * Ar[c, j] - li * Ai[c, j]
+                        Ai[r, j] -= lr * Ai[c, j] + li * Ar[c, j]
         for j in range(m):
             for i in range(n - 1, -1, -1):
-                acc = R[i, j]
+                acc = complex(Ar[i, n + j], Ai[i, n + j])
                 for kk in range(i + 1, n):
-                    acc -= A[i, kk] * X[f, kk, j]
-                X[f, i, j] = acc / A[i, i]
+                    acc -= complex(Ar[i, kk], Ai[i, kk]) * X[f, kk, j]
+                X[f, i, j] = acc / complex(Ar[i, i], Ai[i, i])
     return -1
 
 
@@ -213,10 +235,12 @@ class _Solver:
             else:
                 c, ti, B = (np.zeros((sel.size, 0), dtype=complex), np.zeros((sel.size, 0), dtype=np.int64),
                             np.zeros((0, n, n), dtype=complex))
+            Bre = np.ascontiguousarray(B.real, dtype=float)
+            Bim = np.ascontiguousarray(B.imag, dtype=float) if np.iscomplexobj(B) and B.imag.any() \
+                else np.zeros((0, n, n))
             out = np.empty((sel.size, n, m), dtype=complex)
             bad = _solve_stack(om, self.GM, self.GC, self.GK, np.ascontiguousarray(c, dtype=complex),
-                               np.ascontiguousarray(ti, dtype=np.int64), np.ascontiguousarray(B, dtype=complex),
-                               self.q, self.rhs, out)
+                               np.ascontiguousarray(ti, dtype=np.int64), Bre, Bim, self.q, self.rhs, out)
             if bad < 0 and not np.all(np.isfinite(out)):
                 bad = int(np.nonzero(~np.all(np.isfinite(out.reshape(sel.size, -1)), axis=1))[0][0])
             if bad >= 0:
@@ -230,11 +254,13 @@ class _Solver:
 
 
 @njit(cache=True, error_model="numpy")
-def _lagrange4(Xf: np.ndarray, known: np.ndarray, at: np.ndarray, out: np.ndarray,
-               rows: np.ndarray) -> None:  # pragma: no cover (compiled)
-    """out[rows[i]] = the cubic through Xf at the 4 known indices nearest at[i] (2 each side where
-    there are). ``out`` may be ``Xf`` itself when no ``at`` is a known index (filled in place)."""
+def _lagrange(Xf: np.ndarray, known: np.ndarray, at: np.ndarray, out: np.ndarray, rows: np.ndarray,
+              npt: int) -> None:  # pragma: no cover (compiled)
+    """out[rows[i]] = the polynomial through Xf at the ``npt`` known indices nearest at[i] (npt / 2
+    each side where there are). ``out`` may be ``Xf`` itself when no ``at`` is a known index."""
     nk = known.size
+    h = npt // 2
+    wts = np.empty(npt)
     for i in range(at.size):
         t = float(at[i])
         lo = 0
@@ -245,38 +271,39 @@ def _lagrange4(Xf: np.ndarray, known: np.ndarray, at: np.ndarray, out: np.ndarra
                 lo = mid + 1
             else:
                 hi = mid
-        j = min(max(lo - 2, 0), nk - 4)
-        r = rows[i]
-        for c in range(Xf.shape[1]):
-            out[r, c] = 0.0
-        for p in range(4):
+        j = min(max(lo - h, 0), nk - npt)
+        for p in range(npt):
             wp = 1.0
             xp = float(known[j + p])
-            for q in range(4):
+            for q in range(npt):
                 if q != p:
                     xq = float(known[j + q])
                     wp *= (t - xq) / (xp - xq)
-            row = known[j + p]
-            for c in range(Xf.shape[1]):
-                out[r, c] += wp * Xf[row, c]
+            wts[p] = wp
+        r = rows[i]
+        for c in range(Xf.shape[1]):
+            acc = 0j
+            for p in range(npt):
+                acc += wts[p] * Xf[known[j + p], c]
+            out[r, c] = acc
 
 
-def _cubic_at(X: np.ndarray, known: np.ndarray, at: np.ndarray) -> np.ndarray:
-    """The local cubic (Lagrange through the 4 nearest known points: 2 on each side where there are)
-    of X (nf, ...) on the sorted indices ``known``, evaluated at the indices ``at``."""
+def _interpolated(X: np.ndarray, known: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """The polynomial interpolant (``INTERP_POINTS`` nearest known points) of X (nf, ...) on the sorted
+    indices ``known``, evaluated at the indices ``at``."""
     Xf = X.reshape(X.shape[0], -1)
     out = np.empty((at.size, Xf.shape[1]), dtype=X.dtype)
-    at = at.astype(np.int64)
-    _lagrange4(Xf, known.astype(np.int64), at, out, np.arange(at.size, dtype=np.int64))
+    _lagrange(Xf, known.astype(np.int64), at.astype(np.int64), out, np.arange(at.size, dtype=np.int64),
+              INTERP_POINTS)
     return out.reshape((at.size,) + X.shape[1:])
 
 
-def _fill_cubic(X: np.ndarray, known: np.ndarray, at: np.ndarray) -> None:
-    """X[at] = :func:`_cubic_at` (X, known, at), written in place (no temporary of X's size);
+def _fill_interpolated(X: np.ndarray, known: np.ndarray, at: np.ndarray) -> None:
+    """X[at] = :func:`_interpolated` (X, known, at), written in place (no temporary of X's size);
     ``at`` and ``known`` are disjoint."""
     Xf = X.reshape(X.shape[0], -1)
     at = at.astype(np.int64)
-    _lagrange4(Xf, known.astype(np.int64), at, Xf, at)
+    _lagrange(Xf, known.astype(np.int64), at, Xf, at, INTERP_POINTS)
 
 
 def frequency_responses(model: Model, omega: np.ndarray, rhs: np.ndarray, tol: float = FRF_TOL,
@@ -284,14 +311,15 @@ def frequency_responses(model: Model, omega: np.ndarray, rhs: np.ndarray, tol: f
     """``X[f] = A(i omega_f)^-1 rhs`` (nf, n, m) at the uniform FFT frequencies ``omega`` (rad/s).
 
     Solved exactly on every ``stride``-th frequency, then refined by bisection: the midpoint of
-    every interval is solved and compared with the cubic through the coarser points; an
+    every interval is solved and compared with the interpolant through the coarser points; an
     interval whose midpoint misses by more than ``tol`` times the largest |X| of its column is split
     again, down to stride 1 (every frequency exact: the resonances). The remaining frequencies,
-    where the responses are smooth, come from the cubic through the nearest solved points; their
-    error is below the midpoint test of the coarser level (a cubic's error falls 16x per halving).
-    A resonance cannot hide between points: its tail decays like 1/distance, far above ``tol``.
-    The interpolant is the local cubic through the 4 nearest solved points.
-    Returns X and the number of frequencies solved exactly. ``stride=1`` solves all.
+    where the responses are smooth, come from the interpolant through the nearest solved points;
+    their error is below the midpoint test of the coarser level (a degree-7 polynomial's error
+    falls 256x per halving). A resonance cannot hide between points: its tail decays like
+    1/distance, far above ``tol``. The interpolant is the polynomial through the ``INTERP_POINTS``
+    nearest solved points. Returns X and the number of frequencies solved exactly. ``stride=1``
+    solves all.
     """
     nf = omega.size
     n, m = model.structure.n, rhs.shape[1]
@@ -299,7 +327,7 @@ def frequency_responses(model: Model, omega: np.ndarray, rhs: np.ndarray, tol: f
     solve = _Solver(model, omega, rhs)
     if m == 0:
         return X, 0
-    stride = max(1, min(int(stride), (nf - 1) // 4))
+    stride = max(1, min(int(stride), (nf - 1) // INTERP_POINTS))
     if stride <= 1 or n < ADAPTIVE_MIN_MODES:
         solve(np.arange(nf), X)
         return X, solve.count
@@ -307,6 +335,7 @@ def frequency_responses(model: Model, omega: np.ndarray, rhs: np.ndarray, tol: f
     solve(coarse, X)
     known = np.zeros(nf, dtype=bool)
     known[coarse] = True
+    scale = np.abs(X[coarse]).max(axis=(0, 1))  # per column: the largest |X| solved so far
     lo, hi = coarse[:-1], coarse[1:]  # the intervals still to test
     while lo.size:
         keep = hi - lo > 1
@@ -314,16 +343,16 @@ def frequency_responses(model: Model, omega: np.ndarray, rhs: np.ndarray, tol: f
         if not lo.size:
             break
         mid = (lo + hi) // 2
-        guess = _cubic_at(X, np.nonzero(known)[0], mid)
+        guess = _interpolated(X, np.nonzero(known)[0], mid)
         solve(mid, X)
         known[mid] = True
-        scale = np.abs(X[known]).max(axis=(0, 1))  # per column
-        scale[scale == 0] = 1.0
-        bad = (np.abs(X[mid] - guess) / scale).max(axis=(1, 2)) > tol
+        Xm = X[mid]
+        scale = np.maximum(scale, np.abs(Xm).max(axis=(0, 1)))
+        bad = (np.abs(Xm - guess) / np.where(scale == 0, 1.0, scale)).max(axis=(1, 2)) > tol
         lo, hi = np.r_[lo[bad], mid[bad]], np.r_[mid[bad], hi[bad]]
     todo = np.nonzero(~known)[0]
     if todo.size:
-        _fill_cubic(X, np.nonzero(known)[0], todo)
+        _fill_interpolated(X, np.nonzero(known)[0], todo)
     return X, solve.count
 
 
@@ -331,8 +360,8 @@ def solve_linear_block(model: Model, exact_all: bool = False) -> LinearBlock:
     """Steps 1-3 of the IOM for ``model`` (see the module docstring).
 
     The frequency responses come from :func:`frequency_responses` (exact solves where they vary
-    fast, a cubic spline to ``FRF_TOL`` where they are smooth); ``exact_all=True`` solves at every
-    FFT frequency (the reference the faster route is checked against).
+    fast, the polynomial interpolant to ``FRF_TOL`` where they are smooth); ``exact_all=True``
+    solves at every FFT frequency (the reference the faster route is checked against).
     """
     w = model.window
     assert w is not None
