@@ -16,14 +16,18 @@ from dynresp_py.solvers import iom
 
 ROOT = Path(__file__).resolve().parents[1]
 FIN = ROOT / "decks" / "missile_fin" / "fin_softening.dat"
+FIN_M2 = ROOT / "decks" / "missile_fin_m2" / "fin_softening.dat"
 SECTION = ROOT / "decks" / "section" / "section_linear.dat"
 
 
-def test_adaptive_frequency_responses_match_a_direct_solve_at_every_frequency() -> None:
-    """The 18-mode fin: exact solves at a fraction of the FFT frequencies plus the local cubic agree
-    with numpy.linalg.solve of the full (nf, n, n) stack (assembled here from GM, GC, GK, q_matrix)
-    to the interpolation tolerance FRF_TOL (relative to the largest response of each column)."""
-    m = mm.build(dr.load_deck(FIN, {"AERO.V": 140.0}))
+@pytest.mark.parametrize("deck,over", [(FIN, {"AERO.V": 140.0}), (FIN, {"AERO.V": 90.0}), (FIN_M2, {})],
+                         ids=["fin-strips-140", "fin-strips-90", "fin-m2-piston"])
+def test_adaptive_frequency_responses_match_a_direct_solve_at_every_frequency(deck: Path, over: dict) -> None:
+    """The 18-mode fin (Theodorsen strips at two airspeeds, piston theory at M 2): exact solves at a
+    fraction of the FFT frequencies plus the interpolant agree with numpy.linalg.solve of the full
+    (nf, n, n) stack (assembled here from GM, GC, GK, q_matrix) to the interpolation tolerance FRF_TOL
+    (relative to the largest response of each column)."""
+    m = mm.build(dr.load_deck(deck, over))
     st, w = m.structure, m.window
     omega = 2 * np.pi * np.arange(w.n // 2 + 1) / (w.n * w.dt)
     _, _, bcols, _, dcols = iom._loop_arrays(m)
@@ -34,9 +38,29 @@ def test_adaptive_frequency_responses_match_a_direct_solve_at_every_frequency() 
     ref = np.linalg.solve(A, np.broadcast_to(rhs.astype(complex), (omega.size,) + rhs.shape))
     err = (np.abs(X - ref).max(axis=(0, 1)) / np.abs(ref).max(axis=(0, 1))).max()
     assert err < iom.FRF_TOL
-    assert n_exact < 0.3 * omega.size  # the point of it: most frequencies are not solved
-    # the resonances (modes up to 108 Hz) are all solved exactly
+    assert n_exact < 0.15 * omega.size  # the point of it: most frequencies are not solved
+    # the resonances (modes up to 118 Hz) are all solved exactly
     assert n_exact > np.count_nonzero(omega < 2 * np.pi * 150.0)
+    # the block's own route: the same responses as the exact solve at every frequency
+    lb, lb_all = iom.solve_linear_block(m), iom.solve_linear_block(m, exact_all=True)
+    for a, b in ((lb.xb, lb_all.xb), (lb.xd, lb_all.xd), (lb.ylu, lb_all.ylu)):
+        assert (np.abs(a - b).max(axis=(0, 1)) / np.abs(b).max(axis=(0, 1))).max() < iom.FRF_TOL
+
+
+def test_rebuild_by_blocks_of_modes(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The final response rebuilt a few modes at a time (a small REBUILD_BYTES, as in a long run) is
+    ``IFFT(A^-1 phi_d F + A^-1 B U)`` formed here in one piece with numpy from the block's responses,
+    the DFORCE samples and the marched actuator input (SW, ACTUATOR scale 1), to roundoff."""
+    deck = dr.load_deck(FIN, {"AERO.V": 90.0})
+    m = mm.build(deck)
+    nf = m.window.n // 2 + 1
+    monkeypatch.setattr(iom, "REBUILD_BYTES", 16 * nf * 5)  # blocks of 5 modes: 5, 5, 5, 3
+    res = dr.run(deck)
+    lb = iom.solve_linear_block(m)
+    (force,) = m.forces
+    X = lb.xd[:, :, 0] * np.fft.rfft(force.samples)[:, None] + lb.xb[:, :, 0] * np.fft.rfft(res.signals["SW"])[:, None]
+    ref = np.fft.irfft(X, n=m.window.n, axis=0)
+    assert np.abs(res.xi - ref).max() < 1e-12 * np.abs(ref).max()
 
 
 def test_block_kernel_reports_a_singular_matrix() -> None:
