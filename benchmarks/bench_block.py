@@ -67,7 +67,9 @@ def previous_block(model: mm.Model) -> iom.LinearBlock:
     coll = [np.einsum("n,fn->f", bcols[:, j].real, xb[:, :, j]) for j in range(na)]
     coll += [np.einsum("n,fn->f", dcols[:, j].real, xd[:, :, j]) for j in range(nd)]
     h_coll = sfft.irfft(np.array(coll).T, n=N, axis=0)
-    return iom.LinearBlock(omega, xb, xd, fdofs, ylu, h, h_coll, crows, orders, kmax, [])
+    frf = iom.FrequencyResponses(nf, np.arange(nf), np.concatenate([xb, xd], axis=2))
+    yld = np.einsum("sn,fnd->fsd", crows, xd)
+    return iom.LinearBlock(omega, frf, na, fdofs, ylu, yld, h, h_coll, crows, orders, kmax, [])
 
 
 def run_with(block, deck):  # noqa: ANN001, ANN201

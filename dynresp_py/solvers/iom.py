@@ -2,14 +2,15 @@
 
 1. The linear block in the frequency domain: at the FFT frequencies omega_k = 2 pi k /(N DT),
    ``A(i omega) = -omega^2 GM + i omega GC + GK - q Q(i k)`` is solved for the actuator
-   columns B (the loop's inputs) and the DFORCE directions. Only these columns are kept
-   (memory N x n x (na + nd), never N x n x n).
+   columns B (the loop's inputs) and the DFORCE directions, exactly at the frequencies where they
+   vary fast and by interpolation elsewhere (``solve_responses``). Only these columns are kept,
+   and only at the solved frequencies (``FrequencyResponses``; never N x n x n).
 2. The loop's FRFs ``Y_LU = C A^-1 B`` (sensor rows C, times (i omega)^order for VELO/ACCE)
    and the sensors' response to the external forces ``y_L``.
 3. Impulse responses and ``y_L(t)`` by IFFT.
 4. The time march (``march.py``) with the nonlinear block.
 5. The final response rebuilt in the frequency domain from the actuator inputs:
-   ``X = A^-1 (F + B U)``, ``xi = IFFT(X)``.
+   ``X = A^-1 (F + B U)``, ``xi = IFFT(X)``, a block of modes at a time.
 
 ``LinearBlock`` holds steps 1-3; runs that share the structure, aerodynamics, flight
 condition, window, sensors, actuators and force DOFs reuse it (``LinearBlockCache``).
@@ -45,10 +46,11 @@ class LinearBlock:
     """The frequency-domain solution of the linear block for one model's loop."""
 
     omega: np.ndarray  # (nf,) rad/s
-    xb: np.ndarray  # (nf, n, na) A^-1 B
-    xd: np.ndarray  # (nf, n, nd) A^-1 phi_d for each distinct DFORCE DOF
+    frf: FrequencyResponses  # A^-1 [B | phi_d] (nf, n, na + nd), held at the exactly solved frequencies
+    na: int  # actuator columns (the first na of frf), then one per distinct DFORCE DOF
     force_dofs: list[tuple[int, int]]
     ylu: np.ndarray  # (nf, ns, na)
+    yld: np.ndarray  # (nf, ns, nd) the sensors' displacements C A^-1 phi_d
     h: np.ndarray  # (N, ns, na) impulse responses, actuator input -> sensor displacement, per input sample
     h_coll: np.ndarray  # (N, na + nd) collocated impulse responses (for the stability check)
     crows: np.ndarray  # (ns, n) sensor rows
@@ -57,6 +59,16 @@ class LinearBlock:
     aero_warnings: list[str]
     core: diagnostics.CoreVerdict | None = None  # core-stability verdict (depends on the block only)
     spectra: dict = field(default_factory=dict)  # the march's FFTs of h per convolution length (march.py)
+
+    @property
+    def xb(self) -> np.ndarray:
+        """A^-1 B (nf, n, na), formed at every frequency on each access (a long run's rebuild never does)."""
+        return self.frf.full()[:, :, :self.na]
+
+    @property
+    def xd(self) -> np.ndarray:
+        """A^-1 phi_d (nf, n, nd) for each distinct DFORCE DOF, formed on each access (as ``xb``)."""
+        return self.frf.full()[:, :, self.na:]
 
     def sensor_displacements(self, x: np.ndarray) -> np.ndarray:
         """The sensors' displacement spectra (nf, ns) of modal spectra x (nf, n)."""
@@ -224,9 +236,10 @@ class _Solver:
         self.chunk = max(16, int(CHUNK_BYTES // (16 * self.n * self.n)))
         self.count = 0
 
-    def __call__(self, idx: np.ndarray, X: np.ndarray) -> None:
-        """X[idx] = A^-1 rhs at the frequencies omega[idx]; NumericalCheckError when A is singular."""
+    def __call__(self, idx: np.ndarray) -> np.ndarray:
+        """A^-1 rhs (idx.size, n, m) at the frequencies omega[idx]; NumericalCheckError when A is singular."""
         n, m = self.n, self.rhs.shape[1]
+        X = np.empty((idx.size, n, m), dtype=complex)
         for i0 in range(0, idx.size, self.chunk):
             sel = idx[i0:i0 + self.chunk]
             om = self.omega[sel]
@@ -238,7 +251,7 @@ class _Solver:
             Bre = np.ascontiguousarray(B.real, dtype=float)
             Bim = np.ascontiguousarray(B.imag, dtype=float) if np.iscomplexobj(B) and B.imag.any() \
                 else np.zeros((0, n, n))
-            out = np.empty((sel.size, n, m), dtype=complex)
+            out = X[i0:i0 + sel.size]  # a contiguous view: the kernel writes there
             bad = _solve_stack(om, self.GM, self.GC, self.GK, np.ascontiguousarray(c, dtype=complex),
                                np.ascontiguousarray(ti, dtype=np.int64), Bre, Bim, self.q, self.rhs, out)
             if bad < 0 and not np.all(np.isfinite(out)):
@@ -249,18 +262,19 @@ class _Solver:
                     + (" (omega = 0: a mode with no stiffness; add a fictitious spring with CELAS2 and cancel "
                        "it with a GAIN in the loop until the SWITCH)" if om[bad] == 0 else ""),
                     check="linear_block_singular")
-            X[sel] = out
             self.count += sel.size
+        return X
 
 
 @njit(cache=True, error_model="numpy")
-def _lagrange(Xf: np.ndarray, known: np.ndarray, at: np.ndarray, out: np.ndarray, rows: np.ndarray,
-              npt: int) -> None:  # pragma: no cover (compiled)
-    """out[rows[i]] = the polynomial through Xf at the ``npt`` known indices nearest at[i] (npt / 2
-    each side where there are). ``out`` may be ``Xf`` itself when no ``at`` is a known index."""
+def _stencils(known: np.ndarray, at: np.ndarray, npt: int) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
+    """For each index at[i]: the position ``start[i]`` in the sorted ``known`` of the first of the
+    ``npt`` known indices nearest it (npt / 2 each side where there are) and the weights
+    ``wts[i]`` (npt,) of the polynomial through them (Lagrange), evaluated at at[i]."""
     nk = known.size
     h = npt // 2
-    wts = np.empty(npt)
+    start = np.empty(at.size, dtype=np.int64)
+    wts = np.empty((at.size, npt))
     for i in range(at.size):
         t = float(at[i])
         lo = 0
@@ -272,6 +286,7 @@ def _lagrange(Xf: np.ndarray, known: np.ndarray, at: np.ndarray, out: np.ndarray
             else:
                 hi = mid
         j = min(max(lo - h, 0), nk - npt)
+        start[i] = j
         for p in range(npt):
             wp = 1.0
             xp = float(known[j + p])
@@ -279,36 +294,84 @@ def _lagrange(Xf: np.ndarray, known: np.ndarray, at: np.ndarray, out: np.ndarray
                 if q != p:
                     xq = float(known[j + q])
                     wp *= (t - xq) / (xp - xq)
-            wts[p] = wp
+            wts[i, p] = wp
+    return start, wts
+
+
+@njit(cache=True, error_model="numpy")
+def _apply_stencils(vals: np.ndarray, start: np.ndarray, wts: np.ndarray, out: np.ndarray,
+                    rows: np.ndarray) -> None:  # pragma: no cover (compiled)
+    """out[rows[i], c] = sum_p wts[i, p] vals[start[i] + p, c] (vals: the values at the known indices)."""
+    npt = wts.shape[1]
+    for i in range(start.size):
         r = rows[i]
-        for c in range(Xf.shape[1]):
+        j = start[i]
+        for c in range(vals.shape[1]):
             acc = 0j
             for p in range(npt):
-                acc += wts[p] * Xf[known[j + p], c]
+                acc += wts[i, p] * vals[j + p, c]
             out[r, c] = acc
 
 
-def _interpolated(X: np.ndarray, known: np.ndarray, at: np.ndarray) -> np.ndarray:
-    """The polynomial interpolant (``INTERP_POINTS`` nearest known points) of X (nf, ...) on the sorted
-    indices ``known``, evaluated at the indices ``at``."""
-    Xf = X.reshape(X.shape[0], -1)
-    out = np.empty((at.size, Xf.shape[1]), dtype=X.dtype)
-    _lagrange(Xf, known.astype(np.int64), at.astype(np.int64), out, np.arange(at.size, dtype=np.int64),
-              INTERP_POINTS)
-    return out.reshape((at.size,) + X.shape[1:])
+class FrequencyResponses:
+    """``X = A(i omega)^-1 rhs`` (nf, n, m) on the FFT grid, held at the exactly solved frequencies
+    only (``known``, sorted, and ``values`` (nk, n, m)): elsewhere X is the polynomial through the
+    ``INTERP_POINTS`` nearest solved frequencies (:func:`frequency_responses`), formed when asked for,
+    a few columns at a time, so that a long run never holds all of X."""
 
+    def __init__(self, nf: int, known: np.ndarray, values: np.ndarray) -> None:
+        self.nf = int(nf)
+        self.known = np.ascontiguousarray(known, dtype=np.int64)
+        self.values = values
+        self.n, self.m = values.shape[1], values.shape[2]
+        self._st: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
-def _fill_interpolated(X: np.ndarray, known: np.ndarray, at: np.ndarray) -> None:
-    """X[at] = :func:`_interpolated` (X, known, at), written in place (no temporary of X's size);
-    ``at`` and ``known`` are disjoint."""
-    Xf = X.reshape(X.shape[0], -1)
-    at = at.astype(np.int64)
-    _lagrange(Xf, known.astype(np.int64), at, Xf, at, INTERP_POINTS)
+    def _stencil(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The frequencies not solved and their interpolation stencils (computed once)."""
+        if self._st is None:
+            mask = np.ones(self.nf, dtype=bool)
+            mask[self.known] = False
+            todo = np.nonzero(mask)[0].astype(np.int64)
+            start, wts = _stencils(self.known, todo, INTERP_POINTS) if todo.size else (
+                np.zeros(0, dtype=np.int64), np.zeros((0, INTERP_POINTS)))
+            self._st = (todo, start, wts)
+        return self._st
+
+    def expand(self, vals: np.ndarray) -> np.ndarray:
+        """Values (nk, ...) given at the solved frequencies, at every frequency (nf, ...)."""
+        out = np.empty((self.nf,) + vals.shape[1:], dtype=complex)
+        out[self.known] = vals
+        todo, start, wts = self._stencil()
+        if todo.size:
+            _apply_stencils(np.ascontiguousarray(vals, dtype=complex).reshape(vals.shape[0], -1), start, wts,
+                            out.reshape(self.nf, -1), todo)
+        return out
+
+    def full(self) -> np.ndarray:
+        """X at every frequency (nf, n, m)."""
+        return self.expand(self.values)
+
+    def columns(self, c0: int, c1: int, j: int) -> np.ndarray:
+        """Modes c0..c1-1 of right-hand side j at every frequency (nf, c1 - c0)."""
+        return self.expand(self.values[:, c0:c1, j])
+
+    def project(self, rows: np.ndarray, cols: slice) -> np.ndarray:
+        """``rows @ X[:, :, cols]`` at every frequency (nf, r, ncols) for real rows (r, n): projected at
+        the solved frequencies, then interpolated (the interpolation is linear: the same to roundoff)."""
+        return self.expand(np.einsum("rn,knc->krc", rows, self.values[:, :, cols]))
 
 
 def frequency_responses(model: Model, omega: np.ndarray, rhs: np.ndarray, tol: float = FRF_TOL,
                         stride: int = COARSE_STRIDE) -> tuple[np.ndarray, int]:
-    """``X[f] = A(i omega_f)^-1 rhs`` (nf, n, m) at the uniform FFT frequencies ``omega`` (rad/s).
+    """``X[f] = A(i omega_f)^-1 rhs`` (nf, n, m) at every frequency: :func:`solve_responses` expanded.
+    Returns X and the number of frequencies solved exactly."""
+    frf = solve_responses(model, omega, rhs, tol, stride)
+    return frf.full(), frf.known.size
+
+
+def solve_responses(model: Model, omega: np.ndarray, rhs: np.ndarray, tol: float = FRF_TOL,
+                    stride: int = COARSE_STRIDE) -> FrequencyResponses:
+    """``X[f] = A(i omega_f)^-1 rhs`` (n, m) at the uniform FFT frequencies ``omega`` (rad/s).
 
     Solved exactly on every ``stride``-th frequency, then refined by bisection: the midpoint of
     every interval is solved and compared with the interpolant through the coarser points; an
@@ -318,50 +381,48 @@ def frequency_responses(model: Model, omega: np.ndarray, rhs: np.ndarray, tol: f
     their error is below the midpoint test of the coarser level (a degree-7 polynomial's error
     falls 256x per halving). A resonance cannot hide between points: its tail decays like
     1/distance, far above ``tol``. The interpolant is the polynomial through the ``INTERP_POINTS``
-    nearest solved points. Returns X and the number of frequencies solved exactly. ``stride=1``
-    solves all.
+    nearest solved points. Returns the solved frequencies (:class:`FrequencyResponses`; its
+    ``known.size`` is the number solved exactly). ``stride=1`` solves all.
     """
     nf = omega.size
     n, m = model.structure.n, rhs.shape[1]
-    X = np.zeros((nf, n, m), dtype=complex)
     solve = _Solver(model, omega, rhs)
     if m == 0:
-        return X, 0
+        return FrequencyResponses(nf, np.arange(nf), np.zeros((nf, n, 0), dtype=complex))
     stride = max(1, min(int(stride), (nf - 1) // INTERP_POINTS))
     if stride <= 1 or n < ADAPTIVE_MIN_MODES:
-        solve(np.arange(nf), X)
-        return X, solve.count
-    coarse = np.unique(np.r_[np.arange(0, nf, stride), nf - 1])
-    solve(coarse, X)
-    known = np.zeros(nf, dtype=bool)
-    known[coarse] = True
-    scale = np.abs(X[coarse]).max(axis=(0, 1))  # per column: the largest |X| solved so far
-    lo, hi = coarse[:-1], coarse[1:]  # the intervals still to test
+        allf = np.arange(nf)
+        return FrequencyResponses(nf, allf, solve(allf))
+    known = np.unique(np.r_[np.arange(0, nf, stride), nf - 1]).astype(np.int64)
+    vals = solve(known)
+    scale = np.abs(vals).max(axis=(0, 1))  # per column: the largest |X| solved so far
+    lo, hi = known[:-1], known[1:]  # the intervals still to test
     while lo.size:
         keep = hi - lo > 1
         lo, hi = lo[keep], hi[keep]
         if not lo.size:
             break
         mid = (lo + hi) // 2
-        guess = _interpolated(X, np.nonzero(known)[0], mid)
-        solve(mid, X)
-        known[mid] = True
-        Xm = X[mid]
+        start, wts = _stencils(known, mid, INTERP_POINTS)
+        guess = np.empty((mid.size, n * m), dtype=complex)
+        _apply_stencils(vals.reshape(known.size, -1), start, wts, guess, np.arange(mid.size, dtype=np.int64))
+        Xm = solve(mid)
         scale = np.maximum(scale, np.abs(Xm).max(axis=(0, 1)))
-        bad = (np.abs(Xm - guess) / np.where(scale == 0, 1.0, scale)).max(axis=(1, 2)) > tol
+        bad = (np.abs(Xm - guess.reshape(Xm.shape)) / np.where(scale == 0, 1.0, scale)).max(axis=(1, 2)) > tol
         lo, hi = np.r_[lo[bad], mid[bad]], np.r_[mid[bad], hi[bad]]
-    todo = np.nonzero(~known)[0]
-    if todo.size:
-        _fill_interpolated(X, np.nonzero(known)[0], todo)
-    return X, solve.count
+        allk = np.r_[known, mid]
+        order = np.argsort(allk, kind="stable")
+        known, vals = allk[order], np.concatenate([vals, Xm])[order]
+    return FrequencyResponses(nf, known, vals)
 
 
 def solve_linear_block(model: Model, exact_all: bool = False) -> LinearBlock:
     """Steps 1-3 of the IOM for ``model`` (see the module docstring).
 
-    The frequency responses come from :func:`frequency_responses` (exact solves where they vary
-    fast, the polynomial interpolant to ``FRF_TOL`` where they are smooth); ``exact_all=True``
-    solves at every FFT frequency (the reference the faster route is checked against).
+    The frequency responses come from :func:`solve_responses` (exact solves where they vary
+    fast, the polynomial interpolant to ``FRF_TOL`` where they are smooth), kept at the solved
+    frequencies only; ``exact_all=True`` solves at every FFT frequency (the reference the faster
+    route is checked against).
     """
     w = model.window
     assert w is not None
@@ -370,19 +431,19 @@ def solve_linear_block(model: Model, exact_all: bool = False) -> LinearBlock:
     crows, orders, bcols, fdofs, dcols = _loop_arrays(model)
     rhs = np.concatenate([bcols, dcols], axis=1)
     na, nd = bcols.shape[1], dcols.shape[1]
-    X, n_exact = frequency_responses(model, omega, rhs, stride=1 if exact_all else COARSE_STRIDE)
-    xb = X[:, :, :na]
-    xd = X[:, :, na:]
+    frf = solve_responses(model, omega, rhs, stride=1 if exact_all else COARSE_STRIDE)
     aero = model.aero if (model.aero is not None and model.q > 0.0) else None
     kmax = float(omega[-1] * model.refc / (2.0 * model.velocity)) if aero is not None else 0.0
-    ylu_disp = np.einsum("sn,fna->fsa", crows, xb)
+    cr = np.ascontiguousarray(crows.real, dtype=float)
+    ylu_disp = frf.project(cr, slice(0, na))
+    yld = frf.project(cr, slice(na, na + nd))
     ylu = ylu_disp * derivative_factors(omega, orders)[:, :, None]
     # the march works on displacements (a VELO / ACCE sensor is differentiated inside the step)
     h = sfft.irfft(ylu_disp, n=N, axis=0) if na else np.zeros((N, len(orders), 0))
     # collocated responses (each actuator and force direction seen at its own DOF): a mode that the
     # run excites shows in them, so their anticausal part reveals any unstable mode that matters
-    coll = [np.einsum("n,fn->f", bcols[:, j].real, xb[:, :, j]) for j in range(na)]
-    coll += [np.einsum("n,fn->f", dcols[:, j].real, xd[:, :, j]) for j in range(nd)]
+    cols = np.concatenate([bcols, dcols], axis=1).real
+    coll = [frf.project(cols[:, j][None, :], slice(j, j + 1))[:, 0, 0] for j in range(na + nd)]
     h_coll = sfft.irfft(np.array(coll).T, n=N, axis=0) if coll else np.zeros((N, 0))
     warns: list[str] = []
     if aero is not None:
@@ -393,7 +454,7 @@ def solve_linear_block(model: Model, exact_all: bool = False) -> LinearBlock:
             warns.append(f"the aerodynamic table goes up to k = {aero.k_max:.4g}; the run needed k up to "
                          f"{kmax:.4g} (the Nyquist frequency pi/DT, at V = {model.velocity:g}): above "
                          f"k = {aero.k_max:.4g} the last value was held. Extend the table or make DT larger")
-    return LinearBlock(omega, xb, xd, fdofs, ylu, h, h_coll, crows, orders, kmax, warns)
+    return LinearBlock(omega, frf, na, fdofs, ylu, yld, h, h_coll, crows, orders, kmax, warns)
 
 
 def _first_singular(A: np.ndarray) -> int:
@@ -521,11 +582,11 @@ def _checked_core(model: Model, lb: LinearBlock, check_core: bool) -> diagnostic
 @dataclass
 class External:
     """The external excitation of a run in the frequency domain, kept small: the spectra of the
-    DFORCE samples (the modal response to each is ``lb.xd[:, :, d] F``, formed only in the rebuild,
-    a block of modes at a time) and, only when the deck has a GUST or MODEIC, their modal response
-    spectra ``extra`` (nf, n)."""
+    DFORCE samples summed per force direction (the modal response is ``A^-1 phi_d F_d``, formed only
+    in the rebuild, a block of modes at a time) and, only when the deck has a GUST or MODEIC, their
+    modal response spectra ``extra`` (nf, n)."""
 
-    forces: list[tuple[int, np.ndarray]]  # (index into lb.force_dofs, rfft of the samples (nf,))
+    forces: dict[int, np.ndarray]  # index into lb.force_dofs -> the rfft of its samples, summed (nf,)
     extra: np.ndarray | None  # (nf, n) complex: A^-1 of the gust and initial-condition forces, or None
 
     def modal_block(self, lb: LinearBlock, c0: int, c1: int) -> np.ndarray:
@@ -534,8 +595,8 @@ class External:
             x = self.extra[:, c0:c1].copy()
         else:
             x = np.zeros((lb.omega.size, c1 - c0), dtype=complex)
-        for d, F in self.forces:
-            x += lb.xd[:, c0:c1, d] * F[:, None]
+        for d, F in self.forces.items():
+            x += lb.frf.columns(c0, c1, lb.na + d) * F[:, None]
         return x
 
 
@@ -544,7 +605,11 @@ def _external_response(model: Model, lb: LinearBlock) -> tuple[External, np.ndar
     sensors' spectra ``yl_w`` (nf, ns, with the VELO / ACCE factors) and their displacement signals
     ``yl`` (N, ns) for the march (which works on displacements)."""
     N = model.window.n
-    forces = [(lb.force_dofs.index(f.dof), sfft.rfft(f.samples)) for f in model.forces]
+    forces: dict[int, np.ndarray] = {}
+    for f in model.forces:
+        d = lb.force_dofs.index(f.dof)
+        F = sfft.rfft(f.samples)
+        forces[d] = forces[d] + F if d in forces else F
     extra = None
     if model.gust is not None:  # GUST: A^-1 q Q_hg W_g / V (solvers/gust.py)
         from .gust import gust_response
@@ -560,8 +625,8 @@ def _external_response(model: Model, lb: LinearBlock) -> tuple[External, np.ndar
     yl_disp_w = np.zeros((lb.omega.size, ns), dtype=complex)  # the march works on displacements
     if extra is not None:
         yl_disp_w += lb.sensor_displacements(extra)
-    for d, F in forces:
-        yl_disp_w += lb.sensor_displacements(lb.xd[:, :, d]) * F[:, None]
+    for d, F in forces.items():
+        yl_disp_w += lb.yld[:, :, d] * F[:, None]
     yl_w = yl_disp_w * derivative_factors(lb.omega, lb.orders) if lb.orders.any() else yl_disp_w
     yl = sfft.irfft(yl_disp_w, n=N, axis=0)
     return ext, yl_w, yl
@@ -620,9 +685,10 @@ def _rebuild(lb: LinearBlock, ext: External, yl_w: np.ndarray, u: np.ndarray,
     """Step 5: the final response in the frequency domain, ``X = A^-1 (F + B U)`` and the sensors'
     ``Y = yl + Y_LU U``, back to time by inverse FFTs: ``xi`` (N, n) and ``y_reb`` (N, ns).
 
-    ``X`` is formed a block of modes at a time (``REBUILD_BYTES``) and transformed into the
-    preallocated ``xi``: a long run never holds the (nf, n) modal spectra beside ``xi``."""
-    n, nf = lb.xb.shape[1], lb.omega.size
+    ``X`` is formed a block of modes at a time (``REBUILD_BYTES``; the block's responses
+    interpolated from the solved frequencies) and transformed into the preallocated ``xi``: a long
+    run never holds the (nf, n) modal spectra, nor A^-1 B at every frequency, beside ``xi``."""
+    n, nf = lb.frf.n, lb.omega.size
     U = sfft.rfft(u, axis=0)
     Y = yl_w.copy()
     for a in range(U.shape[1]):
@@ -635,7 +701,7 @@ def _rebuild(lb: LinearBlock, ext: External, yl_w: np.ndarray, u: np.ndarray,
         c1 = min(n, c0 + blk)
         X = ext.modal_block(lb, c0, c1)
         for a in range(U.shape[1]):
-            X += lb.xb[:, c0:c1, a] * U[:, a, None]
+            X += lb.frf.columns(c0, c1, a) * U[:, a, None]
         xi[:, c0:c1] = sfft.irfft(X, n=N, axis=0)
     return xi, y_reb
 
