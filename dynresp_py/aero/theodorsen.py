@@ -224,14 +224,15 @@ class StripAero:
                        if self._groups else np.zeros((0, self.n, self.n), dtype=complex))
 
     def _group_coefficients(self, kk: np.ndarray) -> np.ndarray:
-        """Theodorsen's four [h, alpha] coefficients of every no-flap section at unit width (nk, 4 G)."""
-        cs = []
-        for b, a, _ in self._groups:
-            ks = kk[None, :] * (2.0 * b / self.refc)                            # (1, nk)
-            q1 = _strip_q_2dof(ks, np.array([[b]]), np.array([[a]]), np.array([[1.0]]),
-                               theodorsen_c(ks.ravel()).reshape(ks.shape))[0]   # (nk, 2, 2), unit width
-            cs.append(q1.reshape(kk.size, 4))
-        return np.concatenate(cs, axis=1) if cs else np.zeros((kk.size, 0), dtype=complex)
+        """Theodorsen's four [h, alpha] coefficients of every no-flap section at unit width (nk, 4 G),
+        all sections in one evaluation (G x nk strip frequencies)."""
+        if not self._groups:
+            return np.zeros((kk.size, 0), dtype=complex)
+        b = np.array([[g[0]] for g in self._groups])                           # (G, 1)
+        a = np.array([[g[1]] for g in self._groups])
+        ks = kk[None, :] * (2.0 * b / self.refc)                                # (G, nk)
+        q1 = _strip_q_2dof(ks, b, a, np.ones_like(b), theodorsen_c(ks.ravel()).reshape(ks.shape))
+        return q1.transpose(1, 0, 2, 3).reshape(kk.size, 4 * len(self._groups))  # (nk, G, 2, 2): by section
 
     def q_terms(self, k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``Q(ik_f) = sum_j c[f, j] B[idx[f, j]]`` (see :func:`dynresp_py.aero.base.q_terms`): the

@@ -301,23 +301,34 @@ def _stencils(known: np.ndarray, at: np.ndarray, npt: int) -> tuple[np.ndarray, 
 @njit(cache=True, error_model="numpy")
 def _apply_stencils(vals: np.ndarray, start: np.ndarray, wts: np.ndarray, out: np.ndarray,
                     rows: np.ndarray) -> None:  # pragma: no cover (compiled)
-    """out[rows[i], c] = sum_p wts[i, p] vals[start[i] + p, c] (vals: the values at the known indices)."""
+    """out[rows[i], c] = sum_p wts[i, p] vals[start[i] + p, c] (vals: the values at the known indices;
+    ``out`` is another array)."""
     npt = wts.shape[1]
+    nc = vals.shape[1]
     for i in range(start.size):
         r = rows[i]
         j = start[i]
-        for c in range(vals.shape[1]):
-            acc = 0j
-            for p in range(npt):
-                acc += wts[i, p] * vals[j + p, c]
-            out[r, c] = acc
+        w = wts[i, 0]
+        for c in range(nc):  # contiguous rows: the inner loops run along the columns
+            out[r, c] = w * vals[j, c]
+        for p in range(1, npt):
+            w = wts[i, p]
+            for c in range(nc):
+                out[r, c] += w * vals[j + p, c]
+
+
+FULL_BYTES = 64 * 2**20
+"""Responses of at most this many bytes at every frequency (nf n m complex) are expanded once and
+kept (the runs of a study share the block); larger ones are interpolated on each use, a block of
+modes at a time."""
 
 
 class FrequencyResponses:
     """``X = A(i omega)^-1 rhs`` (nf, n, m) on the FFT grid, held at the exactly solved frequencies
-    only (``known``, sorted, and ``values`` (nk, n, m)): elsewhere X is the polynomial through the
-    ``INTERP_POINTS`` nearest solved frequencies (:func:`frequency_responses`), formed when asked for,
-    a few columns at a time, so that a long run never holds all of X."""
+    (``known``, sorted, and ``values`` (nk, n, m)): elsewhere X is the polynomial through the
+    ``INTERP_POINTS`` nearest solved frequencies (:func:`solve_responses`). Up to ``FULL_BYTES`` it
+    is expanded once to every frequency and kept; beyond, it is formed when asked for, a few columns
+    at a time, so that a long run never holds all of X."""
 
     def __init__(self, nf: int, known: np.ndarray, values: np.ndarray) -> None:
         self.nf = int(nf)
@@ -325,6 +336,13 @@ class FrequencyResponses:
         self.values = values
         self.n, self.m = values.shape[1], values.shape[2]
         self._st: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._full: np.ndarray | None = None
+        if self.known.size == self.nf:  # every frequency solved: the values are X
+            self._full = values
+        elif 16 * self.nf * self.n * self.m <= FULL_BYTES:
+            self._full = self.expand(values)
+        if self._full is not None:
+            self._full.flags.writeable = False
 
     def _stencil(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The frequencies not solved and their interpolation stencils (computed once)."""
@@ -348,11 +366,13 @@ class FrequencyResponses:
         return out
 
     def full(self) -> np.ndarray:
-        """X at every frequency (nf, n, m)."""
-        return self.expand(self.values)
+        """X at every frequency (nf, n, m); read-only when it is the kept expansion."""
+        return self._full if self._full is not None else self.expand(self.values)
 
     def columns(self, c0: int, c1: int, j: int) -> np.ndarray:
-        """Modes c0..c1-1 of right-hand side j at every frequency (nf, c1 - c0)."""
+        """Modes c0..c1-1 of right-hand side j at every frequency (nf, c1 - c0), read-only."""
+        if self._full is not None:
+            return self._full[:, c0:c1, j]
         return self.expand(self.values[:, c0:c1, j])
 
     def project(self, rows: np.ndarray, cols: slice) -> np.ndarray:
