@@ -47,16 +47,23 @@ def test_adaptive_frequency_responses_match_a_direct_solve_at_every_frequency(de
         assert (np.abs(a - b).max(axis=(0, 1)) / np.abs(b).max(axis=(0, 1))).max() < iom.FRF_TOL
 
 
-def test_rebuild_by_blocks_of_modes(monkeypatch: pytest.MonkeyPatch) -> None:
-    """The final response rebuilt a few modes at a time (a small REBUILD_BYTES, as in a long run) is
-    ``IFFT(A^-1 phi_d F + A^-1 B U)`` formed here in one piece with numpy from the block's responses,
-    the DFORCE samples and the marched actuator input (SW, ACTUATOR scale 1), to roundoff."""
+@pytest.mark.parametrize("kept", [True, False], ids=["kept", "interpolated-per-block"])
+def test_rebuild_by_blocks_of_modes(monkeypatch: pytest.MonkeyPatch, kept: bool) -> None:
+    """The final response rebuilt a few modes at a time (a small REBUILD_BYTES, as in a long run),
+    with the responses kept at every frequency or interpolated per block from the solved ones (as
+    beyond FULL_BYTES), is ``IFFT(A^-1 phi_d F + A^-1 B U)`` formed here in one piece with numpy from
+    the block's responses, the DFORCE samples and the marched actuator input (SW, ACTUATOR scale 1),
+    to roundoff."""
     deck = dr.load_deck(FIN, {"AERO.V": 90.0})
     m = mm.build(deck)
     nf = m.window.n // 2 + 1
+    lb = iom.solve_linear_block(m)  # expanded (the default FULL_BYTES)
     monkeypatch.setattr(iom, "REBUILD_BYTES", 16 * nf * 5)  # blocks of 5 modes: 5, 5, 5, 3
+    if not kept:
+        monkeypatch.setattr(iom, "FULL_BYTES", 0)
     res = dr.run(deck)
-    lb = iom.solve_linear_block(m)
+    assert lb.frf._full is not None and lb.frf.known.size < nf
+    assert (iom.solve_linear_block(m).frf._full is None) is not kept
     (force,) = m.forces
     X = lb.xd[:, :, 0] * np.fft.rfft(force.samples)[:, None] + lb.xb[:, :, 0] * np.fft.rfft(res.signals["SW"])[:, None]
     ref = np.fft.irfft(X, n=m.window.n, axis=0)
