@@ -62,12 +62,13 @@ class LinearBlock:
 
     @property
     def xb(self) -> np.ndarray:
-        """A^-1 B (nf, n, na), formed at every frequency on each access (a long run's rebuild never does)."""
+        """A^-1 B (nf, n, na) at every frequency: a read-only view of the kept expansion, or (beyond
+        FULL_BYTES) formed on each access, which a long run's rebuild never does."""
         return self.frf.full()[:, :, :self.na]
 
     @property
     def xd(self) -> np.ndarray:
-        """A^-1 phi_d (nf, n, nd) for each distinct DFORCE DOF, formed on each access (as ``xb``)."""
+        """A^-1 phi_d (nf, n, nd) for each distinct DFORCE DOF at every frequency (as ``xb``)."""
         return self.frf.full()[:, :, self.na:]
 
     def sensor_displacements(self, x: np.ndarray) -> np.ndarray:
@@ -139,87 +140,103 @@ INTERP_POINTS = 8
 2^8 = 256x per halving of the spacing where the responses are smooth."""
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _fill_matrix(w: float, f: int, GM: np.ndarray, GC: np.ndarray, GK: np.ndarray, coef: np.ndarray,
+                 idx: np.ndarray, Bre: np.ndarray, Bim: np.ndarray, q: float, rhs: np.ndarray,
+                 Ar: np.ndarray, Ai: np.ndarray) -> None:  # pragma: no cover (compiled)
+    """[A(i w) | rhs] into its real and imaginary parts Ar, Ai (n, n + m): A = -w^2 GM + i w GC + GK
+    - q sum_t coef[f, t] (Bre + i Bim)[idx[f, t]] (``Bim`` with 0 matrices when B is real)."""
+    n = GM.shape[0]
+    m = rhs.shape[1]
+    w2 = w * w
+    for i in range(n):
+        for j in range(n):
+            Ar[i, j] = GK[i, j] - w2 * GM[i, j]
+            Ai[i, j] = w * GC[i, j]
+        for j in range(m):
+            Ar[i, n + j] = rhs[i, j]
+            Ai[i, n + j] = 0.0
+    has_im = Bim.shape[0] > 0
+    for t in range(coef.shape[1]):
+        cf = q * coef[f, t]
+        cr = cf.real
+        ci = cf.imag
+        if cr != 0.0 or ci != 0.0:
+            b = idx[f, t]
+            if has_im:
+                for i in range(n):
+                    for j in range(n):
+                        br = Bre[b, i, j]
+                        bi = Bim[b, i, j]
+                        Ar[i, j] -= cr * br - ci * bi
+                        Ai[i, j] -= cr * bi + ci * br
+            else:
+                for i in range(n):
+                    for j in range(n):
+                        br = Bre[b, i, j]
+                        Ar[i, j] -= cr * br
+                        Ai[i, j] -= ci * br
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _lu_solve(Ar: np.ndarray, Ai: np.ndarray, x: np.ndarray) -> bool:  # pragma: no cover (compiled)
+    """x (n, m) = A^-1 rhs for [A | rhs] = Ar + i Ai (n, n + m), overwritten: LU with partial pivoting
+    (the largest |a|^2 of the column), every row operation a contiguous real loop. False when A is
+    exactly singular."""
+    n, m = x.shape
+    nw = n + m
+    for c in range(n):
+        p = c
+        big = Ar[c, c] ** 2 + Ai[c, c] ** 2
+        for r in range(c + 1, n):
+            a = Ar[r, c] ** 2 + Ai[r, c] ** 2
+            if a > big:
+                big = a
+                p = r
+        if not big > 0.0:
+            return False
+        if p != c:
+            for j in range(c, nw):
+                t = Ar[c, j]
+                Ar[c, j] = Ar[p, j]
+                Ar[p, j] = t
+                t = Ai[c, j]
+                Ai[c, j] = Ai[p, j]
+                Ai[p, j] = t
+        pr = Ar[c, c] / big  # 1 / pivot
+        pi = -Ai[c, c] / big
+        for r in range(c + 1, n):
+            lr = Ar[r, c] * pr - Ai[r, c] * pi
+            li = Ar[r, c] * pi + Ai[r, c] * pr
+            if lr != 0.0 or li != 0.0:
+                for j in range(c + 1, nw):
+                    Ar[r, j] -= lr * Ar[c, j] - li * Ai[c, j]
+                    Ai[r, j] -= lr * Ai[c, j] + li * Ar[c, j]
+    for j in range(m):
+        for i in range(n - 1, -1, -1):
+            acc = complex(Ar[i, n + j], Ai[i, n + j])
+            for kk in range(i + 1, n):
+                acc -= complex(Ar[i, kk], Ai[i, kk]) * x[kk, j]
+            x[i, j] = acc / complex(Ar[i, i], Ai[i, i])
+    return True
+
+
 @njit(cache=True, error_model="numpy")
 def _solve_stack(omega: np.ndarray, GM: np.ndarray, GC: np.ndarray, GK: np.ndarray, coef: np.ndarray,
                  idx: np.ndarray, Bre: np.ndarray, Bim: np.ndarray, q: float, rhs: np.ndarray,
                  X: np.ndarray) -> int:  # pragma: no cover (compiled)
     """X[f] = A(i omega_f)^-1 rhs with A = -omega^2 GM + i omega GC + GK - q sum_j coef[f, j] B[idx[f, j]]
     (the aerodynamic terms of :func:`dynresp_py.aero.base.q_terms`; coef has 0 columns without
-    aerodynamics), B = Bre + i Bim (``Bim`` with 0 matrices when B is real, as for strips), by LU
-    with partial pivoting (the largest |a|^2 of the column), one small matrix at a time (no
-    (nf, n, n) temporaries). The matrix and the right-hand sides are held as real and imaginary
-    parts side by side, [A | rhs] (n, n + m), so that every row operation is a contiguous real loop.
+    aerodynamics), B = Bre + i Bim (``Bim`` with 0 matrices when B is real, as for strips), one
+    small matrix at a time (no (nf, n, n) temporaries): :func:`_fill_matrix`, :func:`_lu_solve`.
     Returns the index of the first exactly singular A, or -1."""
-    nf = omega.size
     n = GM.shape[0]
-    m = rhs.shape[1]
-    nw = n + m
-    Ar = np.empty((n, nw))
-    Ai = np.empty((n, nw))
-    nj = coef.shape[1]
-    has_im = Bim.shape[0] > 0
-    for f in range(nf):
-        w = omega[f]
-        w2 = w * w
-        for i in range(n):
-            for j in range(n):
-                Ar[i, j] = GK[i, j] - w2 * GM[i, j]
-                Ai[i, j] = w * GC[i, j]
-            for j in range(m):
-                Ar[i, n + j] = rhs[i, j]
-                Ai[i, n + j] = 0.0
-        for t in range(nj):
-            cf = q * coef[f, t]
-            cr = cf.real
-            ci = cf.imag
-            if cr != 0.0 or ci != 0.0:
-                b = idx[f, t]
-                if has_im:
-                    for i in range(n):
-                        for j in range(n):
-                            br = Bre[b, i, j]
-                            bi = Bim[b, i, j]
-                            Ar[i, j] -= cr * br - ci * bi
-                            Ai[i, j] -= cr * bi + ci * br
-                else:
-                    for i in range(n):
-                        for j in range(n):
-                            br = Bre[b, i, j]
-                            Ar[i, j] -= cr * br
-                            Ai[i, j] -= ci * br
-        for c in range(n):
-            p = c
-            big = Ar[c, c] ** 2 + Ai[c, c] ** 2
-            for r in range(c + 1, n):
-                a = Ar[r, c] ** 2 + Ai[r, c] ** 2
-                if a > big:
-                    big = a
-                    p = r
-            if not big > 0.0:
-                return f
-            if p != c:
-                for j in range(c, nw):
-                    t = Ar[c, j]
-                    Ar[c, j] = Ar[p, j]
-                    Ar[p, j] = t
-                    t = Ai[c, j]
-                    Ai[c, j] = Ai[p, j]
-                    Ai[p, j] = t
-            pr = Ar[c, c] / big  # 1 / pivot
-            pi = -Ai[c, c] / big
-            for r in range(c + 1, n):
-                lr = Ar[r, c] * pr - Ai[r, c] * pi
-                li = Ar[r, c] * pi + Ai[r, c] * pr
-                if lr != 0.0 or li != 0.0:
-                    for j in range(c + 1, nw):
-                        Ar[r, j] -= lr * Ar[c, j] - li * Ai[c, j]
-                        Ai[r, j] -= lr * Ai[c, j] + li * Ar[c, j]
-        for j in range(m):
-            for i in range(n - 1, -1, -1):
-                acc = complex(Ar[i, n + j], Ai[i, n + j])
-                for kk in range(i + 1, n):
-                    acc -= complex(Ar[i, kk], Ai[i, kk]) * X[f, kk, j]
-                X[f, i, j] = acc / complex(Ar[i, i], Ai[i, i])
+    Ar = np.empty((n, n + rhs.shape[1]))
+    Ai = np.empty((n, n + rhs.shape[1]))
+    for f in range(omega.size):
+        _fill_matrix(omega[f], f, GM, GC, GK, coef, idx, Bre, Bim, q, rhs, Ar, Ai)
+        if not _lu_solve(Ar, Ai, X[f]):
+            return f
     return -1
 
 
@@ -386,7 +403,7 @@ def frequency_responses(model: Model, omega: np.ndarray, rhs: np.ndarray, tol: f
     """``X[f] = A(i omega_f)^-1 rhs`` (nf, n, m) at every frequency: :func:`solve_responses` expanded.
     Returns X and the number of frequencies solved exactly."""
     frf = solve_responses(model, omega, rhs, tol, stride)
-    return frf.full(), frf.known.size
+    return frf.full(), (frf.known.size if frf.m else 0)
 
 
 def solve_responses(model: Model, omega: np.ndarray, rhs: np.ndarray, tol: float = FRF_TOL,
