@@ -220,6 +220,7 @@ class StripAero:
             M = groups.setdefault((st.b, st.a), np.zeros((2, 2, self.n, self.n)))
             M += st.width * np.einsum("in,jm->ijnm", P, P)
         self._groups = [(b, a, M.reshape(4, self.n * self.n)) for (b, a), M in groups.items()]
+        self._group_ba = (np.array([[g[0]] for g in self._groups]), np.array([[g[1]] for g in self._groups]))
         self._basis = (np.concatenate([M.reshape(4, self.n, self.n) for _, _, M in self._groups]).astype(complex)
                        if self._groups else np.zeros((0, self.n, self.n), dtype=complex))
 
@@ -228,8 +229,7 @@ class StripAero:
         all sections in one evaluation (G x nk strip frequencies)."""
         if not self._groups:
             return np.zeros((kk.size, 0), dtype=complex)
-        b = np.array([[g[0]] for g in self._groups])                           # (G, 1)
-        a = np.array([[g[1]] for g in self._groups])
+        b, a = self._group_ba                                                   # (G, 1) each
         ks = kk[None, :] * (2.0 * b / self.refc)                                # (G, nk)
         q1 = _strip_q_2dof(ks, b, a, np.ones_like(b), theodorsen_c(ks.ravel()).reshape(ks.shape))
         return q1.transpose(1, 0, 2, 3).reshape(kk.size, 4 * len(self._groups))  # (nk, G, 2, 2): by section

@@ -446,8 +446,8 @@ def solve_responses(model: Model, omega: np.ndarray, rhs: np.ndarray, tol: float
         Xm = solve(mid)
         scale = np.maximum(scale, np.abs(Xm).max(axis=(0, 1)))
         bad = (np.abs(Xm - guess.reshape(Xm.shape)) / np.where(scale == 0, 1.0, scale)).max(axis=(1, 2)) > tol
-        lo, hi = np.r_[lo[bad], mid[bad]], np.r_[mid[bad], hi[bad]]
-        allk = np.r_[known, mid]
+        lo, hi = np.concatenate((lo[bad], mid[bad])), np.concatenate((mid[bad], hi[bad]))
+        allk = np.concatenate((known, mid))
         order = np.argsort(allk, kind="stable")
         known, vals = allk[order], np.concatenate([vals, Xm])[order]
     return FrequencyResponses(nf, known, vals)
