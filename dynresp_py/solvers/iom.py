@@ -2,14 +2,15 @@
 
 1. The linear block in the frequency domain: at the FFT frequencies omega_k = 2 pi k /(N DT),
    ``A(i omega) = -omega^2 GM + i omega GC + GK - q Q(i k)`` is solved for the actuator
-   columns B (the loop's inputs) and the DFORCE directions. Only these columns are kept
-   (memory N x n x (na + nd), never N x n x n).
+   columns B (the loop's inputs) and the DFORCE directions, exactly at the frequencies where they
+   vary fast and by interpolation elsewhere (``solve_responses``). Only these columns are kept,
+   and only at the solved frequencies (``FrequencyResponses``; never N x n x n).
 2. The loop's FRFs ``Y_LU = C A^-1 B`` (sensor rows C, times (i omega)^order for VELO/ACCE)
    and the sensors' response to the external forces ``y_L``.
 3. Impulse responses and ``y_L(t)`` by IFFT.
 4. The time march (``march.py``) with the nonlinear block.
 5. The final response rebuilt in the frequency domain from the actuator inputs:
-   ``X = A^-1 (F + B U)``, ``xi = IFFT(X)``.
+   ``X = A^-1 (F + B U)``, ``xi = IFFT(X)``, a block of modes at a time.
 
 ``LinearBlock`` holds steps 1-3; runs that share the structure, aerodynamics, flight
 condition, window, sensors, actuators and force DOFs reuse it (``LinearBlockCache``).
@@ -45,10 +46,11 @@ class LinearBlock:
     """The frequency-domain solution of the linear block for one model's loop."""
 
     omega: np.ndarray  # (nf,) rad/s
-    xb: np.ndarray  # (nf, n, na) A^-1 B
-    xd: np.ndarray  # (nf, n, nd) A^-1 phi_d for each distinct DFORCE DOF
+    frf: FrequencyResponses  # A^-1 [B | phi_d] (nf, n, na + nd), held at the exactly solved frequencies
+    na: int  # actuator columns (the first na of frf), then one per distinct DFORCE DOF
     force_dofs: list[tuple[int, int]]
     ylu: np.ndarray  # (nf, ns, na)
+    yld: np.ndarray  # (nf, ns, nd) the sensors' displacements C A^-1 phi_d
     h: np.ndarray  # (N, ns, na) impulse responses, actuator input -> sensor displacement, per input sample
     h_coll: np.ndarray  # (N, na + nd) collocated impulse responses (for the stability check)
     crows: np.ndarray  # (ns, n) sensor rows
@@ -57,6 +59,17 @@ class LinearBlock:
     aero_warnings: list[str]
     core: diagnostics.CoreVerdict | None = None  # core-stability verdict (depends on the block only)
     spectra: dict = field(default_factory=dict)  # the march's FFTs of h per convolution length (march.py)
+
+    @property
+    def xb(self) -> np.ndarray:
+        """A^-1 B (nf, n, na) at every frequency: a read-only view of the kept expansion, or (beyond
+        FULL_BYTES) formed on each access, which a long run's rebuild never does."""
+        return self.frf.full()[:, :, :self.na]
+
+    @property
+    def xd(self) -> np.ndarray:
+        """A^-1 phi_d (nf, n, nd) for each distinct DFORCE DOF at every frequency (as ``xb``)."""
+        return self.frf.full()[:, :, self.na:]
 
     def sensor_displacements(self, x: np.ndarray) -> np.ndarray:
         """The sensors' displacement spectra (nf, ns) of modal spectra x (nf, n)."""
@@ -119,73 +132,111 @@ FRF_TOL = 1e-8
 :func:`solve_linear_block`): far below the IOM's own discretization error (~1e-4 nRMS)."""
 ADAPTIVE_MIN_MODES = 6
 """Below this many modes an exact solve costs less than the interpolation's bookkeeping."""
-COARSE_STRIDE = 64
+COARSE_STRIDE = 256
 """The first grid of exactly solved frequencies: every ``COARSE_STRIDE``-th FFT frequency."""
+INTERP_POINTS = 8
+"""The interpolant between exactly solved frequencies: the polynomial (degree 7) through the
+``INTERP_POINTS`` nearest solved ones, half on each side where there are. Its error falls
+2^8 = 256x per halving of the spacing where the responses are smooth."""
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _fill_matrix(w: float, f: int, GM: np.ndarray, GC: np.ndarray, GK: np.ndarray, coef: np.ndarray,
+                 idx: np.ndarray, Bre: np.ndarray, Bim: np.ndarray, q: float, rhs: np.ndarray,
+                 Ar: np.ndarray, Ai: np.ndarray) -> None:  # pragma: no cover (compiled)
+    """[A(i w) | rhs] into its real and imaginary parts Ar, Ai (n, n + m): A = -w^2 GM + i w GC + GK
+    - q sum_t coef[f, t] (Bre + i Bim)[idx[f, t]] (``Bim`` with 0 matrices when B is real)."""
+    n = GM.shape[0]
+    m = rhs.shape[1]
+    w2 = w * w
+    for i in range(n):
+        for j in range(n):
+            Ar[i, j] = GK[i, j] - w2 * GM[i, j]
+            Ai[i, j] = w * GC[i, j]
+        for j in range(m):
+            Ar[i, n + j] = rhs[i, j]
+            Ai[i, n + j] = 0.0
+    has_im = Bim.shape[0] > 0
+    for t in range(coef.shape[1]):
+        cf = q * coef[f, t]
+        cr = cf.real
+        ci = cf.imag
+        if cr != 0.0 or ci != 0.0:
+            b = idx[f, t]
+            if has_im:
+                for i in range(n):
+                    for j in range(n):
+                        br = Bre[b, i, j]
+                        bi = Bim[b, i, j]
+                        Ar[i, j] -= cr * br - ci * bi
+                        Ai[i, j] -= cr * bi + ci * br
+            else:
+                for i in range(n):
+                    for j in range(n):
+                        br = Bre[b, i, j]
+                        Ar[i, j] -= cr * br
+                        Ai[i, j] -= ci * br
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _lu_solve(Ar: np.ndarray, Ai: np.ndarray, x: np.ndarray) -> bool:  # pragma: no cover (compiled)
+    """x (n, m) = A^-1 rhs for [A | rhs] = Ar + i Ai (n, n + m), overwritten: LU with partial pivoting
+    (the largest |a|^2 of the column), every row operation a contiguous real loop. False when A is
+    exactly singular."""
+    n, m = x.shape
+    nw = n + m
+    for c in range(n):
+        p = c
+        big = Ar[c, c] ** 2 + Ai[c, c] ** 2
+        for r in range(c + 1, n):
+            a = Ar[r, c] ** 2 + Ai[r, c] ** 2
+            if a > big:
+                big = a
+                p = r
+        if not big > 0.0:
+            return False
+        if p != c:
+            for j in range(c, nw):
+                t = Ar[c, j]
+                Ar[c, j] = Ar[p, j]
+                Ar[p, j] = t
+                t = Ai[c, j]
+                Ai[c, j] = Ai[p, j]
+                Ai[p, j] = t
+        pr = Ar[c, c] / big  # 1 / pivot
+        pi = -Ai[c, c] / big
+        for r in range(c + 1, n):
+            lr = Ar[r, c] * pr - Ai[r, c] * pi
+            li = Ar[r, c] * pi + Ai[r, c] * pr
+            if lr != 0.0 or li != 0.0:
+                for j in range(c + 1, nw):
+                    Ar[r, j] -= lr * Ar[c, j] - li * Ai[c, j]
+                    Ai[r, j] -= lr * Ai[c, j] + li * Ar[c, j]
+    for j in range(m):
+        for i in range(n - 1, -1, -1):
+            acc = complex(Ar[i, n + j], Ai[i, n + j])
+            for kk in range(i + 1, n):
+                acc -= complex(Ar[i, kk], Ai[i, kk]) * x[kk, j]
+            x[i, j] = acc / complex(Ar[i, i], Ai[i, i])
+    return True
 
 
 @njit(cache=True, error_model="numpy")
 def _solve_stack(omega: np.ndarray, GM: np.ndarray, GC: np.ndarray, GK: np.ndarray, coef: np.ndarray,
-                 idx: np.ndarray, B: np.ndarray, q: float, rhs: np.ndarray,
+                 idx: np.ndarray, Bre: np.ndarray, Bim: np.ndarray, q: float, rhs: np.ndarray,
                  X: np.ndarray) -> int:  # pragma: no cover (compiled)
     """X[f] = A(i omega_f)^-1 rhs with A = -omega^2 GM + i omega GC + GK - q sum_j coef[f, j] B[idx[f, j]]
     (the aerodynamic terms of :func:`dynresp_py.aero.base.q_terms`; coef has 0 columns without
-    aerodynamics), by LU with partial pivoting, one small matrix at a time (no (nf, n, n)
-    temporaries). Returns the index of the first exactly singular A, or -1."""
-    nf = omega.size
+    aerodynamics), B = Bre + i Bim (``Bim`` with 0 matrices when B is real, as for strips), one
+    small matrix at a time (no (nf, n, n) temporaries): :func:`_fill_matrix`, :func:`_lu_solve`.
+    Returns the index of the first exactly singular A, or -1."""
     n = GM.shape[0]
-    m = rhs.shape[1]
-    A = np.empty((n, n), dtype=np.complex128)
-    R = np.empty((n, m), dtype=np.complex128)
-    nj = coef.shape[1]
-    for f in range(nf):
-        w = omega[f]
-        w2 = w * w
-        for i in range(n):
-            for j in range(n):
-                A[i, j] = complex(GK[i, j] - w2 * GM[i, j], w * GC[i, j])
-        for t in range(nj):
-            cf = q * coef[f, t]
-            if cf != 0:
-                b = idx[f, t]
-                for i in range(n):
-                    for j in range(n):
-                        A[i, j] -= cf * B[b, i, j]
-        for i in range(n):
-            for j in range(m):
-                R[i, j] = rhs[i, j]
-        for c in range(n):
-            p = c
-            big = abs(A[c, c])
-            for r in range(c + 1, n):
-                a = abs(A[r, c])
-                if a > big:
-                    big = a
-                    p = r
-            if not big > 0.0:
-                return f
-            if p != c:
-                for j in range(n):
-                    t = A[c, j]
-                    A[c, j] = A[p, j]
-                    A[p, j] = t
-                for j in range(m):
-                    t = R[c, j]
-                    R[c, j] = R[p, j]
-                    R[p, j] = t
-            inv = 1.0 / A[c, c]
-            for r in range(c + 1, n):
-                lf = A[r, c] * inv
-                if lf != 0:
-                    for j in range(c + 1, n):
-                        A[r, j] -= lf * A[c, j]
-                    for j in range(m):
-                        R[r, j] -= lf * R[c, j]
-        for j in range(m):
-            for i in range(n - 1, -1, -1):
-                acc = R[i, j]
-                for kk in range(i + 1, n):
-                    acc -= A[i, kk] * X[f, kk, j]
-                X[f, i, j] = acc / A[i, i]
+    Ar = np.empty((n, n + rhs.shape[1]))
+    Ai = np.empty((n, n + rhs.shape[1]))
+    for f in range(omega.size):
+        _fill_matrix(omega[f], f, GM, GC, GK, coef, idx, Bre, Bim, q, rhs, Ar, Ai)
+        if not _lu_solve(Ar, Ai, X[f]):
+            return f
     return -1
 
 
@@ -202,9 +253,10 @@ class _Solver:
         self.chunk = max(16, int(CHUNK_BYTES // (16 * self.n * self.n)))
         self.count = 0
 
-    def __call__(self, idx: np.ndarray, X: np.ndarray) -> None:
-        """X[idx] = A^-1 rhs at the frequencies omega[idx]; NumericalCheckError when A is singular."""
+    def __call__(self, idx: np.ndarray) -> np.ndarray:
+        """A^-1 rhs (idx.size, n, m) at the frequencies omega[idx]; NumericalCheckError when A is singular."""
         n, m = self.n, self.rhs.shape[1]
+        X = np.empty((idx.size, n, m), dtype=complex)
         for i0 in range(0, idx.size, self.chunk):
             sel = idx[i0:i0 + self.chunk]
             om = self.omega[sel]
@@ -213,10 +265,12 @@ class _Solver:
             else:
                 c, ti, B = (np.zeros((sel.size, 0), dtype=complex), np.zeros((sel.size, 0), dtype=np.int64),
                             np.zeros((0, n, n), dtype=complex))
-            out = np.empty((sel.size, n, m), dtype=complex)
+            Bre = np.ascontiguousarray(B.real, dtype=float)
+            Bim = np.ascontiguousarray(B.imag, dtype=float) if np.iscomplexobj(B) and B.imag.any() \
+                else np.zeros((0, n, n))
+            out = X[i0:i0 + sel.size]  # a contiguous view: the kernel writes there
             bad = _solve_stack(om, self.GM, self.GC, self.GK, np.ascontiguousarray(c, dtype=complex),
-                               np.ascontiguousarray(ti, dtype=np.int64), np.ascontiguousarray(B, dtype=complex),
-                               self.q, self.rhs, out)
+                               np.ascontiguousarray(ti, dtype=np.int64), Bre, Bim, self.q, self.rhs, out)
             if bad < 0 and not np.all(np.isfinite(out)):
                 bad = int(np.nonzero(~np.all(np.isfinite(out.reshape(sel.size, -1)), axis=1))[0][0])
             if bad >= 0:
@@ -225,14 +279,19 @@ class _Solver:
                     + (" (omega = 0: a mode with no stiffness; add a fictitious spring with CELAS2 and cancel "
                        "it with a GAIN in the loop until the SWITCH)" if om[bad] == 0 else ""),
                     check="linear_block_singular")
-            X[sel] = out
             self.count += sel.size
+        return X
 
 
 @njit(cache=True, error_model="numpy")
-def _lagrange4(Xf: np.ndarray, known: np.ndarray, at: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
-    """out[i] = the cubic through Xf at the 4 known indices nearest at[i] (2 each side where there are)."""
+def _stencils(known: np.ndarray, at: np.ndarray, npt: int) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
+    """For each index at[i]: the position ``start[i]`` in the sorted ``known`` of the first of the
+    ``npt`` known indices nearest it (npt / 2 each side where there are) and the weights
+    ``wts[i]`` (npt,) of the polynomial through them (Lagrange), evaluated at at[i]."""
     nk = known.size
+    h = npt // 2
+    start = np.empty(at.size, dtype=np.int64)
+    wts = np.empty((at.size, npt))
     for i in range(at.size):
         t = float(at[i])
         lo = 0
@@ -243,82 +302,164 @@ def _lagrange4(Xf: np.ndarray, known: np.ndarray, at: np.ndarray, out: np.ndarra
                 lo = mid + 1
             else:
                 hi = mid
-        j = min(max(lo - 2, 0), nk - 4)
-        for p in range(4):
+        j = min(max(lo - h, 0), nk - npt)
+        start[i] = j
+        for p in range(npt):
             wp = 1.0
             xp = float(known[j + p])
-            for q in range(4):
+            for q in range(npt):
                 if q != p:
                     xq = float(known[j + q])
                     wp *= (t - xq) / (xp - xq)
-            row = known[j + p]
-            for c in range(Xf.shape[1]):
-                out[i, c] += wp * Xf[row, c]
+            wts[i, p] = wp
+    return start, wts
 
 
-def _cubic_at(X: np.ndarray, known: np.ndarray, at: np.ndarray) -> np.ndarray:
-    """The local cubic (Lagrange through the 4 nearest known points: 2 on each side where there are)
-    of X (nf, ...) on the sorted indices ``known``, evaluated at the indices ``at``."""
-    Xf = X.reshape(X.shape[0], -1)
-    out = np.zeros((at.size, Xf.shape[1]), dtype=X.dtype)
-    _lagrange4(Xf, known.astype(np.int64), at.astype(np.int64), out)
-    return out.reshape((at.size,) + X.shape[1:])
+@njit(cache=True, error_model="numpy")
+def _apply_stencils(vals: np.ndarray, start: np.ndarray, wts: np.ndarray, out: np.ndarray,
+                    rows: np.ndarray) -> None:  # pragma: no cover (compiled)
+    """out[rows[i], c] = sum_p wts[i, p] vals[start[i] + p, c] (vals: the values at the known indices;
+    ``out`` is another array)."""
+    npt = wts.shape[1]
+    nc = vals.shape[1]
+    for i in range(start.size):
+        r = rows[i]
+        j = start[i]
+        w = wts[i, 0]
+        for c in range(nc):  # contiguous rows: the inner loops run along the columns
+            out[r, c] = w * vals[j, c]
+        for p in range(1, npt):
+            w = wts[i, p]
+            for c in range(nc):
+                out[r, c] += w * vals[j + p, c]
+
+
+FULL_BYTES = 64 * 2**20
+"""Responses of at most this many bytes at every frequency (nf n m complex) are expanded once and
+kept (the runs of a study share the block); larger ones are interpolated on each use, a block of
+modes at a time."""
+
+
+class FrequencyResponses:
+    """``X = A(i omega)^-1 rhs`` (nf, n, m) on the FFT grid, held at the exactly solved frequencies
+    (``known``, sorted, and ``values`` (nk, n, m)): elsewhere X is the polynomial through the
+    ``INTERP_POINTS`` nearest solved frequencies (:func:`solve_responses`). Up to ``FULL_BYTES`` it
+    is expanded once to every frequency and kept; beyond, it is formed when asked for, a few columns
+    at a time, so that a long run never holds all of X."""
+
+    def __init__(self, nf: int, known: np.ndarray, values: np.ndarray) -> None:
+        self.nf = int(nf)
+        self.known = np.ascontiguousarray(known, dtype=np.int64)
+        self.values = values
+        self.n, self.m = values.shape[1], values.shape[2]
+        self._st: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._full: np.ndarray | None = None
+        if self.known.size == self.nf:  # every frequency solved: the values are X
+            self._full = values
+        elif 16 * self.nf * self.n * self.m <= FULL_BYTES:
+            self._full = self.expand(values)
+        if self._full is not None:
+            self._full.flags.writeable = False
+
+    def _stencil(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The frequencies not solved and their interpolation stencils (computed once)."""
+        if self._st is None:
+            mask = np.ones(self.nf, dtype=bool)
+            mask[self.known] = False
+            todo = np.nonzero(mask)[0].astype(np.int64)
+            start, wts = _stencils(self.known, todo, INTERP_POINTS) if todo.size else (
+                np.zeros(0, dtype=np.int64), np.zeros((0, INTERP_POINTS)))
+            self._st = (todo, start, wts)
+        return self._st
+
+    def expand(self, vals: np.ndarray) -> np.ndarray:
+        """Values (nk, ...) given at the solved frequencies, at every frequency (nf, ...)."""
+        out = np.empty((self.nf,) + vals.shape[1:], dtype=complex)
+        out[self.known] = vals
+        todo, start, wts = self._stencil()
+        if todo.size:
+            _apply_stencils(np.ascontiguousarray(vals, dtype=complex).reshape(vals.shape[0], -1), start, wts,
+                            out.reshape(self.nf, -1), todo)
+        return out
+
+    def full(self) -> np.ndarray:
+        """X at every frequency (nf, n, m); read-only when it is the kept expansion."""
+        return self._full if self._full is not None else self.expand(self.values)
+
+    def columns(self, c0: int, c1: int, j: int) -> np.ndarray:
+        """Modes c0..c1-1 of right-hand side j at every frequency (nf, c1 - c0), read-only."""
+        if self._full is not None:
+            return self._full[:, c0:c1, j]
+        return self.expand(self.values[:, c0:c1, j])
+
+    def project(self, rows: np.ndarray, cols: slice) -> np.ndarray:
+        """``rows @ X[:, :, cols]`` at every frequency (nf, r, ncols) for real rows (r, n): projected at
+        the solved frequencies, then interpolated (the interpolation is linear: the same to roundoff)."""
+        return self.expand(np.einsum("rn,knc->krc", rows, self.values[:, :, cols]))
 
 
 def frequency_responses(model: Model, omega: np.ndarray, rhs: np.ndarray, tol: float = FRF_TOL,
                         stride: int = COARSE_STRIDE) -> tuple[np.ndarray, int]:
-    """``X[f] = A(i omega_f)^-1 rhs`` (nf, n, m) at the uniform FFT frequencies ``omega`` (rad/s).
+    """``X[f] = A(i omega_f)^-1 rhs`` (nf, n, m) at every frequency: :func:`solve_responses` expanded.
+    Returns X and the number of frequencies solved exactly."""
+    frf = solve_responses(model, omega, rhs, tol, stride)
+    return frf.full(), (frf.known.size if frf.m else 0)
+
+
+def solve_responses(model: Model, omega: np.ndarray, rhs: np.ndarray, tol: float = FRF_TOL,
+                    stride: int = COARSE_STRIDE) -> FrequencyResponses:
+    """``X[f] = A(i omega_f)^-1 rhs`` (n, m) at the uniform FFT frequencies ``omega`` (rad/s).
 
     Solved exactly on every ``stride``-th frequency, then refined by bisection: the midpoint of
-    every interval is solved and compared with the cubic through the coarser points; an
+    every interval is solved and compared with the interpolant through the coarser points; an
     interval whose midpoint misses by more than ``tol`` times the largest |X| of its column is split
     again, down to stride 1 (every frequency exact: the resonances). The remaining frequencies,
-    where the responses are smooth, come from the cubic through the nearest solved points; their
-    error is below the midpoint test of the coarser level (a cubic's error falls 16x per halving).
-    A resonance cannot hide between points: its tail decays like 1/distance, far above ``tol``.
-    The interpolant is the local cubic through the 4 nearest solved points.
-    Returns X and the number of frequencies solved exactly. ``stride=1`` solves all.
+    where the responses are smooth, come from the interpolant through the nearest solved points;
+    their error is below the midpoint test of the coarser level (a degree-7 polynomial's error
+    falls 256x per halving). A resonance cannot hide between points: its tail decays like
+    1/distance, far above ``tol``. The interpolant is the polynomial through the ``INTERP_POINTS``
+    nearest solved points. Returns the solved frequencies (:class:`FrequencyResponses`; its
+    ``known.size`` is the number solved exactly). ``stride=1`` solves all.
     """
     nf = omega.size
     n, m = model.structure.n, rhs.shape[1]
-    X = np.zeros((nf, n, m), dtype=complex)
     solve = _Solver(model, omega, rhs)
     if m == 0:
-        return X, 0
-    stride = max(1, min(int(stride), (nf - 1) // 4))
+        return FrequencyResponses(nf, np.arange(nf), np.zeros((nf, n, 0), dtype=complex))
+    stride = max(1, min(int(stride), (nf - 1) // INTERP_POINTS))
     if stride <= 1 or n < ADAPTIVE_MIN_MODES:
-        solve(np.arange(nf), X)
-        return X, solve.count
-    coarse = np.unique(np.r_[np.arange(0, nf, stride), nf - 1])
-    solve(coarse, X)
-    known = np.zeros(nf, dtype=bool)
-    known[coarse] = True
-    lo, hi = coarse[:-1], coarse[1:]  # the intervals still to test
+        allf = np.arange(nf)
+        return FrequencyResponses(nf, allf, solve(allf))
+    known = np.unique(np.r_[np.arange(0, nf, stride), nf - 1]).astype(np.int64)
+    vals = solve(known)
+    scale = np.abs(vals).max(axis=(0, 1))  # per column: the largest |X| solved so far
+    lo, hi = known[:-1], known[1:]  # the intervals still to test
     while lo.size:
         keep = hi - lo > 1
         lo, hi = lo[keep], hi[keep]
         if not lo.size:
             break
         mid = (lo + hi) // 2
-        guess = _cubic_at(X, np.nonzero(known)[0], mid)
-        solve(mid, X)
-        known[mid] = True
-        scale = np.abs(X[known]).max(axis=(0, 1))  # per column
-        scale[scale == 0] = 1.0
-        bad = (np.abs(X[mid] - guess) / scale).max(axis=(1, 2)) > tol
-        lo, hi = np.r_[lo[bad], mid[bad]], np.r_[mid[bad], hi[bad]]
-    todo = np.nonzero(~known)[0]
-    if todo.size:
-        X[todo] = _cubic_at(X, np.nonzero(known)[0], todo)
-    return X, solve.count
+        start, wts = _stencils(known, mid, INTERP_POINTS)
+        guess = np.empty((mid.size, n * m), dtype=complex)
+        _apply_stencils(vals.reshape(known.size, -1), start, wts, guess, np.arange(mid.size, dtype=np.int64))
+        Xm = solve(mid)
+        scale = np.maximum(scale, np.abs(Xm).max(axis=(0, 1)))
+        bad = (np.abs(Xm - guess.reshape(Xm.shape)) / np.where(scale == 0, 1.0, scale)).max(axis=(1, 2)) > tol
+        lo, hi = np.concatenate((lo[bad], mid[bad])), np.concatenate((mid[bad], hi[bad]))
+        allk = np.concatenate((known, mid))
+        order = np.argsort(allk, kind="stable")
+        known, vals = allk[order], np.concatenate([vals, Xm])[order]
+    return FrequencyResponses(nf, known, vals)
 
 
 def solve_linear_block(model: Model, exact_all: bool = False) -> LinearBlock:
     """Steps 1-3 of the IOM for ``model`` (see the module docstring).
 
-    The frequency responses come from :func:`frequency_responses` (exact solves where they vary
-    fast, a cubic spline to ``FRF_TOL`` where they are smooth); ``exact_all=True`` solves at every
-    FFT frequency (the reference the faster route is checked against).
+    The frequency responses come from :func:`solve_responses` (exact solves where they vary
+    fast, the polynomial interpolant to ``FRF_TOL`` where they are smooth), kept at the solved
+    frequencies only; ``exact_all=True`` solves at every FFT frequency (the reference the faster
+    route is checked against).
     """
     w = model.window
     assert w is not None
@@ -327,19 +468,19 @@ def solve_linear_block(model: Model, exact_all: bool = False) -> LinearBlock:
     crows, orders, bcols, fdofs, dcols = _loop_arrays(model)
     rhs = np.concatenate([bcols, dcols], axis=1)
     na, nd = bcols.shape[1], dcols.shape[1]
-    X, n_exact = frequency_responses(model, omega, rhs, stride=1 if exact_all else COARSE_STRIDE)
-    xb = X[:, :, :na]
-    xd = X[:, :, na:]
+    frf = solve_responses(model, omega, rhs, stride=1 if exact_all else COARSE_STRIDE)
     aero = model.aero if (model.aero is not None and model.q > 0.0) else None
     kmax = float(omega[-1] * model.refc / (2.0 * model.velocity)) if aero is not None else 0.0
-    ylu_disp = np.einsum("sn,fna->fsa", crows, xb)
+    cr = np.ascontiguousarray(crows.real, dtype=float)
+    ylu_disp = frf.project(cr, slice(0, na))
+    yld = frf.project(cr, slice(na, na + nd))
     ylu = ylu_disp * derivative_factors(omega, orders)[:, :, None]
     # the march works on displacements (a VELO / ACCE sensor is differentiated inside the step)
     h = sfft.irfft(ylu_disp, n=N, axis=0) if na else np.zeros((N, len(orders), 0))
     # collocated responses (each actuator and force direction seen at its own DOF): a mode that the
     # run excites shows in them, so their anticausal part reveals any unstable mode that matters
-    coll = [np.einsum("n,fn->f", bcols[:, j].real, xb[:, :, j]) for j in range(na)]
-    coll += [np.einsum("n,fn->f", dcols[:, j].real, xd[:, :, j]) for j in range(nd)]
+    cols = np.concatenate([bcols, dcols], axis=1).real
+    coll = [frf.project(cols[:, j][None, :], slice(j, j + 1))[:, 0, 0] for j in range(na + nd)]
     h_coll = sfft.irfft(np.array(coll).T, n=N, axis=0) if coll else np.zeros((N, 0))
     warns: list[str] = []
     if aero is not None:
@@ -350,7 +491,7 @@ def solve_linear_block(model: Model, exact_all: bool = False) -> LinearBlock:
             warns.append(f"the aerodynamic table goes up to k = {aero.k_max:.4g}; the run needed k up to "
                          f"{kmax:.4g} (the Nyquist frequency pi/DT, at V = {model.velocity:g}): above "
                          f"k = {aero.k_max:.4g} the last value was held. Extend the table or make DT larger")
-    return LinearBlock(omega, xb, xd, fdofs, ylu, h, h_coll, crows, orders, kmax, warns)
+    return LinearBlock(omega, frf, na, fdofs, ylu, yld, h, h_coll, crows, orders, kmax, warns)
 
 
 def _first_singular(A: np.ndarray) -> int:
@@ -401,9 +542,9 @@ def run_model(model: Model, cache: LinearBlockCache | None = None, check_core: b
     w = model.window
     lb = cache.get(model) if cache is not None else solve_linear_block(model)
     core = _checked_core(model, lb, check_core)
-    xl, yl_w, yl = _external_response(model, lb)
+    ext, yl_w, yl = _external_response(model, lb)
     prog, u, sigs, stats, divlim = _march_model(model, lb, yl)
-    xi, y_reb = _rebuild(lb, xl, yl_w, u, w.n)
+    xi, y_reb = _rebuild(lb, ext, yl_w, u, w.n)
     return _assemble(model, lb, prog, sigs, stats, core, xi, y_reb, divlim, t_start)
 
 
@@ -431,12 +572,13 @@ def run_models(models: list[Model], cache: LinearBlockCache | None = None,
                 out[i] = run_model(model, cache, check_core)
                 continue
             core = _checked_core(model, lb, check_core)
-            xl, yl_w, yl = _external_response(model, lb)
+            ext, yl_w, yl = _external_response(model, lb)
             prog, time = compile_graph(model.graph), model.window.time
             reset_users(prog)
             apply_preloads(prog, model.graph, model.window.t0)
             t_force = max((f.t_end for f in model.forces), default=time[0])
-            todo.append((i, dict(core=core, xl=xl, yl_w=yl_w, yl=yl, prog=prog, t0=t0, divlim=_divergence_limit(model),
+            todo.append((i, dict(core=core, ext=ext, yl_w=yl_w, yl=yl, prog=prog, t0=t0,
+                                 divlim=_divergence_limit(model),
                                  forced_end=int(np.searchsorted(time, t_force, side="right")))))
         except Exception as e:  # noqa: BLE001 - recorded for this run, the others go on
             out[i] = e
@@ -456,7 +598,7 @@ def _march_and_finish(models: list[Model], lb: LinearBlock, todo: list[tuple[int
         model = models[i]
         try:
             _check_finite(sigs, model.window.time)
-            xi, y_reb = _rebuild(lb, t["xl"], t["yl_w"], u, model.window.n)
+            xi, y_reb = _rebuild(lb, t["ext"], t["yl_w"], u, model.window.n)
             out[i] = _assemble(model, lb, t["prog"], sigs, stats, t["core"], xi, y_reb, t["divlim"], t["t0"])
         except Exception as e:  # noqa: BLE001 - recorded for this run, the others go on
             out[i] = e
@@ -474,27 +616,57 @@ def _checked_core(model: Model, lb: LinearBlock, check_core: bool) -> diagnostic
     return lb.core
 
 
-def _external_response(model: Model, lb: LinearBlock) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The modal spectra of the response to the external forces and gusts ``xl`` (nf, n), the
-    sensors' spectra ``yl_w`` (nf, ns, with the VELO / ACCE factors) and their displacement
-    signals ``yl`` (N, ns) for the march (which works on displacements)."""
+@dataclass
+class External:
+    """The external excitation of a run in the frequency domain, kept small: the spectra of the
+    DFORCE samples summed per force direction (the modal response is ``A^-1 phi_d F_d``, formed only
+    in the rebuild, a block of modes at a time) and, only when the deck has a GUST or MODEIC, their
+    modal response spectra ``extra`` (nf, n)."""
+
+    forces: dict[int, np.ndarray]  # index into lb.force_dofs -> the rfft of its samples, summed (nf,)
+    extra: np.ndarray | None  # (nf, n) complex: A^-1 of the gust and initial-condition forces, or None
+
+    def modal_block(self, lb: LinearBlock, c0: int, c1: int) -> np.ndarray:
+        """The modal spectra (nf, c1 - c0) of modes c0..c1-1 of the response to the excitation."""
+        if self.extra is not None:
+            x = self.extra[:, c0:c1].copy()
+        else:
+            x = np.zeros((lb.omega.size, c1 - c0), dtype=complex)
+        for d, F in self.forces.items():
+            x += lb.frf.columns(c0, c1, lb.na + d) * F[:, None]
+        return x
+
+
+def _external_response(model: Model, lb: LinearBlock) -> tuple[External, np.ndarray, np.ndarray]:
+    """The excitation's spectra (:class:`External`: never a DFORCE run's (nf, n) modal spectra), the
+    sensors' spectra ``yl_w`` (nf, ns, with the VELO / ACCE factors) and their displacement signals
+    ``yl`` (N, ns) for the march (which works on displacements)."""
     N = model.window.n
-    xl = np.zeros((lb.omega.size, model.n), dtype=complex)
+    forces: dict[int, np.ndarray] = {}
     for f in model.forces:
         d = lb.force_dofs.index(f.dof)
-        xl += lb.xd[:, :, d] * sfft.rfft(f.samples)[:, None]
+        F = sfft.rfft(f.samples)
+        forces[d] = forces[d] + F if d in forces else F
+    extra = None
     if model.gust is not None:  # GUST: A^-1 q Q_hg W_g / V (solvers/gust.py)
         from .gust import gust_response
 
-        xl += gust_response(model, lb.omega)
+        extra = gust_response(model, lb.omega)
     if model.initial is not None:  # MODEIC: the equivalent impulse (solvers/initial.py)
         from .initial import initial_response
 
-        xl += initial_response(model, lb.omega)
-    yl_disp_w = lb.sensor_displacements(xl)  # the march works on displacements
+        x0 = initial_response(model, lb.omega)
+        extra = x0 if extra is None else extra + x0
+    ext = External(forces, extra)
+    ns = lb.crows.shape[0]
+    yl_disp_w = np.zeros((lb.omega.size, ns), dtype=complex)  # the march works on displacements
+    if extra is not None:
+        yl_disp_w += lb.sensor_displacements(extra)
+    for d, F in forces.items():
+        yl_disp_w += lb.yld[:, :, d] * F[:, None]
     yl_w = yl_disp_w * derivative_factors(lb.omega, lb.orders) if lb.orders.any() else yl_disp_w
     yl = sfft.irfft(yl_disp_w, n=N, axis=0)
-    return xl, yl_w, yl
+    return ext, yl_w, yl
 
 
 def _march_model(model: Model, lb: LinearBlock, yl: np.ndarray) -> tuple:
@@ -541,23 +713,34 @@ def _progress_wanted(n_steps: int) -> bool:
     return n_steps >= PROGRESS_STEPS and logging.getLogger("dynresp").isEnabledFor(logging.INFO)
 
 
-def _rebuild(lb: LinearBlock, xl: np.ndarray, yl_w: np.ndarray, u: np.ndarray,
+REBUILD_BYTES = 32 * 2**20
+"""The rebuild forms the modal spectra of this many bytes of modes at a time (nf x block, complex)."""
+
+
+def _rebuild(lb: LinearBlock, ext: External, yl_w: np.ndarray, u: np.ndarray,
              N: int) -> tuple[np.ndarray, np.ndarray]:
-    """Step 5: the final response in the frequency domain, ``X = xl + A^-1 B U`` and the sensors'
-    ``Y = yl + Y_LU U``, back to time by one inverse FFT over all their columns: ``xi`` (N, n) and
-    ``y_reb`` (N, ns). ``xl`` is overwritten (it becomes X)."""
-    n, ns = xl.shape[1], yl_w.shape[1]
+    """Step 5: the final response in the frequency domain, ``X = A^-1 (F + B U)`` and the sensors'
+    ``Y = yl + Y_LU U``, back to time by inverse FFTs: ``xi`` (N, n) and ``y_reb`` (N, ns).
+
+    ``X`` is formed a block of modes at a time (``REBUILD_BYTES``; the block's responses
+    interpolated from the solved frequencies) and transformed into the preallocated ``xi``: a long
+    run never holds the (nf, n) modal spectra, nor A^-1 B at every frequency, beside ``xi``."""
+    n, nf = lb.frf.n, lb.omega.size
     U = sfft.rfft(u, axis=0)
-    Z = np.empty((xl.shape[0], n + ns), dtype=complex)
-    Z[:, :n] = xl
-    Z[:, n:] = yl_w
-    for a in range(U.shape[1]):  # one (nf, n) temporary at a time (memory of long runs)
-        Z[:, :n] += lb.xb[:, :, a] * U[:, a, None]
-        Z[:, n:] += lb.ylu[:, :, a] * U[:, a, None]
-    del xl
-    z = sfft.irfft(Z, n=N, axis=0)
-    del Z
-    return z[:, :n], z[:, n:]
+    Y = yl_w.copy()
+    for a in range(U.shape[1]):
+        Y += lb.ylu[:, :, a] * U[:, a, None]
+    y_reb = sfft.irfft(Y, n=N, axis=0)
+    del Y
+    xi = np.empty((N, n))
+    blk = max(1, min(n, int(REBUILD_BYTES // (16 * max(nf, 1)))))
+    for c0 in range(0, n, blk):
+        c1 = min(n, c0 + blk)
+        X = ext.modal_block(lb, c0, c1)
+        for a in range(U.shape[1]):
+            X += lb.frf.columns(c0, c1, a) * U[:, a, None]
+        xi[:, c0:c1] = sfft.irfft(X, n=N, axis=0)
+    return xi, y_reb
 
 
 def _assemble(model: Model, lb: LinearBlock, prog: object, sigs: np.ndarray, stats: dict, core: dict,
