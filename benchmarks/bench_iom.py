@@ -9,7 +9,8 @@
    goal near 1.0; the march's divide and conquer is N log^2 N, the FFTs N log N), and of the
    march's own share of each run (timed around ``solvers.iom.march``).
 3. Peak memory of a 50-mode, 2^20-step run and its save (goal < 2 GiB), measured in a child
-   process (``ru_maxrss``) so the parent's arrays do not count.
+   process: its own address space's peak (``VmHWM`` of /proc/self/status on Linux; a forked child's
+   ``ru_maxrss`` would start from the parent's resident size, which [1] and [2] have grown).
 
 Run:  python benchmarks/bench_iom.py           (a few minutes)
 """
@@ -106,7 +107,17 @@ def bench_growth(repeats: int = 3) -> None:
         print(f"[2] {what} vs steps: {rows}  ->  exponent {slope:.2f} (goal near 1.0)")
 
 
-MEM_CHILD = r"""
+PEAK = r"""
+def peak_kib():
+    try:
+        with open("/proc/self/status") as fh:
+            return int(next(ln for ln in fh if ln.startswith("VmHWM:")).split()[1])
+    except (OSError, StopIteration):
+        import resource
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+"""
+
+MEM_CHILD = PEAK + r"""
 import sys, resource, numpy as np
 sys.path.insert(0, {root!r})
 import dynresp_py as dr
@@ -124,7 +135,7 @@ lines += [f"TIMEF,1,0.0,{{N * 1e-3}},0.001", "DFORCE,1,1,3,1.0,OMCOS,0.0,0.05",
 open({deck!r}, "w").write("\n".join(lines) + "\n")
 res = dr.run({deck!r})
 res.save({out!r})
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+print(peak_kib())
 """
 
 
@@ -132,8 +143,7 @@ def bench_memory() -> None:
     with tempfile.TemporaryDirectory() as d:
         deck, out = os.path.join(d, "m50.dat"), os.path.join(d, "m50.h5")
         base = subprocess.run([sys.executable, "-c", f"import sys; sys.path.insert(0, {str(ROOT)!r}); "
-                               "import dynresp_py.solvers.iom, resource; "
-                               "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"],
+                               "import dynresp_py.solvers.iom\n" + PEAK + "print(peak_kib())"],
                               capture_output=True, text=True, check=True)
         t = time.perf_counter()
         r = subprocess.run([sys.executable, "-c", MEM_CHILD.format(root=str(ROOT), deck=deck, out=out)],
