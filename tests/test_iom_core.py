@@ -76,6 +76,17 @@ def test_dropping_the_direct_term_would_be_first_order() -> None:
     assert err_lag > 10 * err
 
 
+def _brute_force(yl: np.ndarray, h: np.ndarray, t: np.ndarray, toff: float) -> np.ndarray:
+    """The O(N^2) sum of the OSC loop: u = c s with c = 800 - 400 before TOFF, 0 after, and the direct
+    term solved at each step."""
+    c = np.where(t < toff, 400.0, 0.0)
+    ub = np.zeros(t.size)
+    for n in range(t.size):
+        base = yl[n, 0] + np.dot(h[n:0:-1, 0, 0], ub[:n])
+        ub[n] = c[n] * base / (1.0 - c[n] * h[0, 0, 0])
+    return ub
+
+
 @pytest.mark.parametrize("N,leaf", [(1000, 16), (4096, 128), (777, 8)])
 def test_block_convolution_equals_brute_force(N: int, leaf: int) -> None:
     """The divide-and-conquer FFT convolution equals the O(N^2) sum, for any N and leaf size."""
@@ -87,12 +98,7 @@ def test_block_convolution_equals_brute_force(N: int, leaf: int) -> None:
     yl = rng.normal(size=(N, 1))
     prog = compile_graph(model.graph)
     u, sigs, _ = M.march(yl, h, prog, t, leaf=leaf)
-    # brute force: u = c * s with c = 800 - 400 before TOFF, 0 after
-    c = np.where(t < toff, 400.0, 0.0)
-    ub = np.zeros(N)
-    for n in range(N):
-        base = yl[n, 0] + np.dot(h[n:0:-1, 0, 0], ub[:n])
-        ub[n] = c[n] * base / (1.0 - c[n] * h[0, 0, 0])
+    ub = _brute_force(yl, h, t, toff)
     np.testing.assert_allclose(u[:, 0], ub, rtol=1e-9, atol=1e-12 * np.abs(ub).max())
 
 
@@ -111,11 +117,7 @@ def test_bounded_march_equals_brute_force(leaf: int) -> None:
     yl = rng.normal(size=(N, 1))
     prog = compile_graph(model.graph)
     u, _, stats = M.march(yl, h, prog, t, leaf=leaf)
-    c = np.where(t < toff, 400.0, 0.0)
-    ub = np.zeros(N)
-    for n in range(N):
-        base = yl[n, 0] + np.dot(h[n:0:-1, 0, 0], ub[:n])
-        ub[n] = c[n] * base / (1.0 - c[n] * h[0, 0, 0])
+    ub = _brute_force(yl, h, t, toff)
     assert stats["unconverged_steps"] == 0
     # both sum the same terms in another order: rounding of O(N eps) relative to the peak
     np.testing.assert_allclose(u[:, 0], ub, rtol=0, atol=N * 2.2e-16 * np.abs(ub).max())
