@@ -129,3 +129,14 @@ def check_output_path(out: str, *inputs: str) -> None:
         raise DeckError(f"cannot write the result file: {folder} is not a folder", file=out)
     if not os.access(folder, os.W_OK | os.X_OK):
         raise DeckError(f"cannot write the result file: folder {folder} is not writable", file=out)
+
+
+def echo_summary(res: Any, out: str, quiet: bool) -> None:
+    """A result's one-screen summary and the file written (stdout); with ``quiet`` only its warnings
+    (stderr)."""
+    if not quiet:
+        click.echo(res.summary_text())
+        click.echo(f"written   {out}")
+    else:
+        for w in res.warnings:
+            click.echo(f"warning: {w}", err=True)

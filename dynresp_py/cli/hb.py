@@ -12,7 +12,7 @@ import os
 import click
 
 from ..errors import UsageError
-from .common import check_output_path, guarded, parse_set_options, quiet_option, set_option, setup_logging
+from .common import check_output_path, echo_summary, guarded, parse_set_options, quiet_option, set_option, setup_logging
 
 
 def parse_amplitudes(text: str | None) -> list[float] | None:
@@ -81,12 +81,7 @@ def hb_cmd(deck: str, amplitudes: str | None, velocities: str | None, output: st
     check_output_path(out, deck)
     res = hb(deck, overrides=overrides, amplitudes=amps, velocities=vels, method=method)
     write_hb(res, out)
-    if not quiet:
-        click.echo(res.summary_text())
-        click.echo(f"written   {out}")
-    else:
-        for w in res.warnings:
-            click.echo(f"warning: {w}", err=True)
+    echo_summary(res, out, quiet)
     if plot:
         for p in plot_hb(res, os.path.splitext(out)[0].removesuffix(".hb")):
             if not quiet:

@@ -10,7 +10,7 @@ import os
 import click
 
 from ..errors import DeckError
-from .common import check_output_path, guarded, parse_set_options, quiet_option, set_option, setup_logging
+from .common import check_output_path, echo_summary, guarded, parse_set_options, quiet_option, set_option, setup_logging
 
 
 @click.command("run")
@@ -34,12 +34,7 @@ def run_cmd(deck: str, output: str | None, sets: tuple[str, ...], plot: bool, qu
         write_result(res, out)
     except OSError as e:
         raise DeckError(f"cannot write the result file: {e.strerror or e}", file=out) from None
-    if not quiet:
-        click.echo(res.summary_text())
-        click.echo(f"written   {out}")
-    else:
-        for w in res.warnings:
-            click.echo(f"warning: {w}", err=True)
+    echo_summary(res, out, quiet)
     if plot:
         _write_figures(res, os.path.splitext(out)[0], quiet)
 

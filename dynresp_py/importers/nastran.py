@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 from collections import Counter
+from typing import Any
 
 import numpy as np
 
@@ -256,20 +257,25 @@ def _flutter(m: ImportedModel, by: dict[str, list[RawCard]]) -> None:
         m.flutter.append(case)
         m.converted["FLUTTER"] += 1
     for c in by.get("TABDMP1", []):
-        f = F(c)
-        typ = f.word(3, "G")
-        xy: list[float] = []
-        for p in range(10, f.n() + 1):
-            t = f.text(p)
-            if t is None:
-                continue
-            if t.strip().upper() == "ENDT":
-                break
-            xy.append(f.real(p))
-        if len(xy) < 2 or len(xy) % 2:
-            raise f.error(10, "TABDMP1 needs pairs (frequency, damping)")
-        m.damping = {"sid": f.int(2), "type": typ, "f": xy[0::2], "g": xy[1::2]}
+        m.damping = tabdmp1(c)
         m.converted["TABDMP1"] += 1
+
+
+def tabdmp1(c: RawCard) -> dict[str, Any]:
+    """A TABDMP1 card (Nastran's and ZAERO's): ``{"sid", "type" (G, CRIT or Q), "f" (Hz), "g"}``, the
+    (frequency, damping) pairs from field 10 up to ENDT; an odd or empty list is an error."""
+    f = F(c)
+    xy: list[float] = []
+    for p in range(10, f.n() + 1):
+        t = f.text(p)
+        if t is None:
+            continue
+        if t.strip().upper() == "ENDT":
+            break
+        xy.append(f.real(p))
+    if len(xy) < 2 or len(xy) % 2:
+        raise f.error(10, "TABDMP1 needs pairs (frequency, damping)")
+    return {"sid": f.int(2), "type": f.word(3, "G"), "f": xy[0::2], "g": xy[1::2]}
 
 
 def modes_to_basic(m: ImportedModel, modes: Modes) -> Modes:

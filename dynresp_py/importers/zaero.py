@@ -31,7 +31,7 @@ from ..errors import DeckError
 from .api import ImportResult, finish_modes, read_modes
 from .fields import F
 from .model import FlutterCase, ImportedModel, Panel, Spline
-from .nastran import model_from_cards, read_lists
+from .nastran import model_from_cards, read_lists, tabdmp1
 from .writer import write_deck
 
 ZAERO_USED = {"AEROZ", "CAERO7", "PANLST1", "PANLST2", "PANLST3", "SPLINE1", "SPLINE2", "SET1", "MKAEROZ",
@@ -237,16 +237,8 @@ def _read_tables(m: ImportedModel, by: dict[str, list[RawCard]]) -> dict[int, tu
         m.converted["MKAEROZ"] += 1
     tab = {}
     for c in by.get("TABDMP1", []):
-        f = F(c)
-        xy = []
-        for p in range(10, f.n() + 1):
-            t = f.text(p)
-            if t is None:
-                continue
-            if t.strip().upper() == "ENDT":
-                break
-            xy.append(f.real(p))
-        tab[f.int(2)] = {"sid": f.int(2), "type": f.word(3, "G"), "f": xy[0::2], "g": xy[1::2]}
+        d = tabdmp1(c)
+        tab[d["sid"]] = d
         m.converted["TABDMP1"] += 1
     m.extra["mkaeroz"] = mk
     m.extra["tabdmp1"] = tab
