@@ -65,6 +65,15 @@ def read_f06_eigenvalues(path: str, lines: list[str]) -> dict[int, tuple[float, 
     return out
 
 
+def printed_lines(path: str) -> list[str]:
+    """The lines of a printed output file (f06, NASTRAN-95 .out; latin-1), a DeckError when unreadable."""
+    try:
+        with open(path, encoding="latin-1") as fh:
+            return fh.read().splitlines()
+    except OSError as e:
+        raise DeckError(f"cannot read the printed output: {e.strerror}", file=path) from None
+
+
 def read_f06_modes(path: str | os.PathLike) -> Modes:
     """The real modes printed in ``path`` (f06 or NASTRAN-95 ``.out``), components in CD.
 
@@ -73,11 +82,7 @@ def read_f06_modes(path: str | os.PathLike) -> Modes:
     NASTRAN-95, a ``MATPRN``/``MATGPR`` of PHIA in the job).
     """
     path = str(path)
-    try:
-        with open(path, encoding="latin-1") as fh:
-            lines = fh.read().splitlines()
-    except OSError as e:
-        raise DeckError(f"cannot read the printed output: {e.strerror}", file=path) from None
+    lines = printed_lines(path)
     eig = read_f06_eigenvalues(path, lines)
     if not eig:
         raise DeckError("no REAL EIGENVALUES table: not the printed output of a normal-modes run", file=path)

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import DeckError
+from .f06 import printed_lines
 
 _NUM = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[EeDd][-+]?\d+)?"
 _ROW = re.compile(rf"^\s*((?:{_NUM}\s+){{6,8}}{_NUM})\s*$")
@@ -57,11 +58,7 @@ class FlutterTable:
 def read_flutter_summary(path: str | os.PathLike) -> list[FlutterTable]:
     """Every FLUTTER SUMMARY table in ``path``, in file order (DeckError when there is none)."""
     path = str(path)
-    try:
-        with open(path, encoding="latin-1") as fh:
-            lines = fh.read().splitlines()
-    except OSError as e:
-        raise DeckError(f"cannot read: {e.strerror}", file=path) from None
+    lines = printed_lines(path)
     tables: list[FlutterTable] = []
     i = 0
     while i < len(lines):

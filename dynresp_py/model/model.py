@@ -245,14 +245,7 @@ def psd_table(deck: Deck, c: Card, field: str = "TID") -> tuple[np.ndarray, np.n
     tab = deck.find("TABRND1", c[field])
     if tab is None:
         raise c.error(field, f"TYPE RANDOM needs a TABRND1 {c[field]}, which the deck does not have")
-    g = tab.groups()
-    f = np.array([p["F"] for p in g], dtype=float)
-    psd = np.array([p["G"] for p in g], dtype=float)
-    bad = np.nonzero(np.diff(f) <= 0)[0]
-    if bad.size:
-        j = int(bad[0]) + 2
-        raise tab.error(f"F{j}", f"frequencies must increase strictly ({f[j - 2]:g} then {f[j - 1]:g})")
-    return f, psd
+    return table_arrays(tab, "F", "G", "frequencies")
 
 
 def random_samples(deck: Deck, c: Card, t: np.ndarray) -> np.ndarray:

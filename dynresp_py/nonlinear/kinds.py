@@ -58,15 +58,16 @@ class ElementKind:
     describing: DescribingFunction | None = None
 
 
-def table_arrays(t: Any) -> tuple[np.ndarray, np.ndarray]:
-    """x, y of a TABLED1 card (units of its use), checked: x strictly increasing, else a DeckError."""
+def table_arrays(t: Any, xname: str = "X", yname: str = "Y", what: str = "x values") -> tuple[np.ndarray, np.ndarray]:
+    """x, y of a table card's repeated (``xname``, ``yname``) pairs (TABLED1: X, Y; TABRND1: F, G),
+    checked: x strictly increasing, else a DeckError naming the field (``what`` in the message)."""
     g = t.groups()
-    x = np.array([p["X"] for p in g], dtype=float)
-    y = np.array([p["Y"] for p in g], dtype=float)
+    x = np.array([p[xname] for p in g], dtype=float)
+    y = np.array([p[yname] for p in g], dtype=float)
     bad = np.nonzero(np.diff(x) <= 0)[0]
     if bad.size:
         j = int(bad[0]) + 2
-        raise t.error(f"X{j}", f"x values must increase strictly ({x[j - 2]:g} then {x[j - 1]:g})")
+        raise t.error(f"{xname}{j}", f"{what} must increase strictly ({x[j - 2]:g} then {x[j - 1]:g})")
     return x, y
 
 
