@@ -60,6 +60,26 @@ def roger_fit(aero, n: int) -> tuple[list[np.ndarray], float]:  # noqa: ANN001
     return [c.reshape(n, n) for c in coef], misfit
 
 
+@njit(cache=True, inline="always")
+def _affine_step(M, bu, bf, x, u, f, out):  # noqa: ANN001, ANN201
+    """out = M x + bu u + bf f (one evaluation of the linear part with its two inputs)."""
+    for i in range(x.size):
+        acc = bu[i] * u + bf[i] * f
+        for j in range(x.size):
+            acc += M[i, j] * x[j]
+        out[i] = acc
+
+
+@njit(cache=True, inline="always")
+def _inputs(t, th, kf, gx, gy, toff, f_scale, f_t1, f_t2):  # noqa: ANN001, ANN201
+    """The loop's inputs at time t: the actuator u = SW(KF theta - G(theta) theta) and the 1-cosine pulse F."""
+    u = kf * th - np.interp(th, gx, gy) * th if t < toff else 0.0
+    f = 0.0
+    if f_t1 <= t <= f_t1 + f_t2:
+        f = f_scale * 0.5 * (1.0 - np.cos(2.0 * np.pi * (t - f_t1) / f_t2))
+    return u, f
+
+
 @njit(cache=True)
 def _rk4(Asys, bu, bf, crow, x0, dt, nsteps, kf, gx, gy, toff, f_scale, f_t1, f_t2):  # noqa: ANN001, ANN201
     """RK4 of x' = Asys x + bu u(theta, t) + bf F(t); theta = crow . x; u = SW(KF theta - G(theta) theta);
@@ -76,17 +96,8 @@ def _rk4(Asys, bu, bf, crow, x0, dt, nsteps, kf, gx, gy, toff, f_scale, f_t1, f_
         th = 0.0
         for i in range(xv.size):
             th += crow[i] * xv[i]
-        u = 0.0
-        if t < toff:
-            u = kf * th - np.interp(th, gx, gy) * th
-        f = 0.0
-        if f_t1 <= t <= f_t1 + f_t2:
-            f = f_scale * 0.5 * (1.0 - np.cos(2.0 * np.pi * (t - f_t1) / f_t2))
-        for i in range(xv.size):
-            acc = bu[i] * u + bf[i] * f
-            for j in range(xv.size):
-                acc += Asys[i, j] * xv[j]
-            dx[i] = acc
+        u, f = _inputs(t, th, kf, gx, gy, toff, f_scale, f_t1, f_t2)
+        _affine_step(Asys, bu, bf, xv, u, f, dx)
 
     for n in range(nsteps):
         t = n * dt
@@ -122,15 +133,8 @@ def _zoh(Phi, gu, gf, crow, x0, dt, nsteps, kf, gx, gy, toff, f_scale, f_t1, f_t
         for i in range(x.size):
             th += crow[i] * x[i]
         out[n] = th
-        u = kf * th - np.interp(th, gx, gy) * th if t < toff else 0.0
-        f = 0.0
-        if f_t1 <= t <= f_t1 + f_t2:
-            f = f_scale * 0.5 * (1.0 - np.cos(2.0 * np.pi * (t - f_t1) / f_t2))
-        for i in range(x.size):
-            acc = gu[i] * u + gf[i] * f
-            for j in range(x.size):
-                acc += Phi[i, j] * x[j]
-            y[i] = acc
+        u, f = _inputs(t, th, kf, gx, gy, toff, f_scale, f_t1, f_t2)
+        _affine_step(Phi, gu, gf, x, u, f, y)
         x[:] = y
     return out
 
@@ -189,7 +193,10 @@ def main(V: float, repeats: int = 3) -> None:  # noqa: N803
         return _zoh(Phi, gu, gf, crow, np.zeros(ns), w.dt, w.n, kf, gx, gy, toff,
                     float(dfc["SCALE"]), float(dfc["T1"]), float(dfc["T2"]))
 
-    res = dr.run(deck)
+    # the comparison runs without the early stop (TIMEF DIVLIM): a divergent run stops, and its signals
+    # are 0 after the stop, while the peers integrate to the end
+    no_stop = {"AERO.V": V, "TIMEF.1.DIVLIM": 1e300}
+    res = dr.run(dr.load_deck(FIN, no_stop))
     th_rfa, th_zoh = peer(), peer_zoh()
     t_iom = t_rfa = t_zoh = np.inf
     for _ in range(repeats):  # interleaved
@@ -208,7 +215,7 @@ def main(V: float, repeats: int = 3) -> None:  # noqa: N803
     def nrms(a: np.ndarray, b: np.ndarray) -> float:
         return float(np.sqrt(np.mean((a - b) ** 2)) / np.sqrt(np.mean(b**2)))
 
-    half = dr.run(dr.load_deck(FIN, {"AERO.V": V, "TIMEF.1.DT": w.dt / 2}))
+    half = dr.run(dr.load_deck(FIN, {**no_stop, "TIMEF.1.DT": w.dt / 2}))
     e_dt = nrms(th[z], half.signals["TH"][::2][: th.size][z])
     e_rfa = nrms(th_rfa[z], th[z])
     eig = np.linalg.eigvals(S)
