@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import random
-import time
 from pathlib import Path
 
 import lark
@@ -414,17 +413,16 @@ def test_ints() -> None:
     assert looks_like_int("007")
 
 
-# -- speed ----------------------------------------------------------------------------------------
-def test_speed_50000_lines() -> None:
+# -- large decks -----------------------------------------------------------------------------------
+def test_50000_lines_fixed_and_free() -> None:
+    """50 000 lines of each format parse to the values written (speed: benchmarks/bench_parser.py)."""
     rng = random.Random(3)
-    fixed = "\n".join(
-        small("PHI", str(g + 1), "3", *(f"{rng.random():.5f}" for _ in range(6))) for g in range(50_000))
-    free = "\n".join(
-        f"PHI,{g + 1},3," + ",".join(f"{rng.random():.6f}" for _ in range(6)) for g in range(50_000))
+    rows = [[f"{rng.random():.5f}" for _ in range(6)] for _ in range(50_000)]
+    fixed = "\n".join(small("PHI", str(g + 1), "3", *v) for g, v in enumerate(rows))
+    free = "\n".join(f"PHI,{g + 1},3," + ",".join(v) for g, v in enumerate(rows))
     for text in (fixed, free):
-        # CPU time of this process: the machine is shared, wall time depends on the other jobs
-        t0 = time.process_time()
         cards = parse_text(text)
-        dt = time.process_time() - t0
         assert len(cards) == 50_000 and len(cards[-1].fields) == 8
-        assert dt < 2.0, f"50 000 lines took {dt:.2f} s of CPU"
+        for g in (0, 12_345, 49_999):
+            assert [f.strip() for f in cards[g].fields] == [str(g + 1), "3", *rows[g]]
+            assert cards[g].line == g + 1
