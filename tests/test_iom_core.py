@@ -104,9 +104,10 @@ def test_block_convolution_equals_brute_force(N: int, leaf: int) -> None:
 
 @pytest.mark.parametrize("leaf", [M.LEAF, 64])
 def test_bounded_march_equals_brute_force(leaf: int) -> None:
-    """The march (the leaves' vectorized in-leaf history and the FFT nodes) equals the O(N^2) sum to
-    rounding on a bounded loop (|c| sum |h| < 1, so rounding is not amplified), with N not a power of
-    two and longer than several leaves."""
+    """The march (the leaves' vectorized in-leaf history and the FFT nodes) equals the O(N^2) sum on a
+    bounded loop (|c| sum |h| = 0.5, a contraction), with N not a power of two and longer than
+    several leaves: to rounding plus the step iteration's tolerance (each step's u within
+    ``tol (1 + |u|)`` of its fixed point, amplified at most 1 / (1 - 0.5) = 2 by the loop)."""
     N = 3 * M.LEAF + 333
     toff = 0.75 * N * 0.002
     model = dr.build_model(OSC, {"TIMEF.1.TWF": N * 0.002, "SWITCH.SW.TOFF": toff})
@@ -119,8 +120,10 @@ def test_bounded_march_equals_brute_force(leaf: int) -> None:
     u, _, stats = M.march(yl, h, prog, t, leaf=leaf)
     ub = _brute_force(yl, h, t, toff)
     assert stats["unconverged_steps"] == 0
-    # both sum the same terms in another order: rounding of O(N eps) relative to the peak
-    np.testing.assert_allclose(u[:, 0], ub, rtol=0, atol=N * 2.2e-16 * np.abs(ub).max())
+    # both sum the same terms in another order (rounding of O(N eps) relative to the peak); the march
+    # stops its fixed-point iteration once the estimated error is below tol = 1e-11 (its default)
+    peak = np.abs(ub).max()
+    np.testing.assert_allclose(u[:, 0], ub, rtol=0, atol=N * 2.2e-16 * peak + 2.0 * 1e-11 * (1.0 + peak))
 
 
 def _userfun_deck(tmp_path: Path, element: str) -> Path:

@@ -8,8 +8,13 @@ with yL the linear block's response to the external forces and h (N, ns, na) its
 discrete impulse responses from actuator inputs to sensors (``irfft`` of the FRF, so
 that the march and the final frequency-domain rebuild are the same operator, see
 ``iom-numerics.md``). The term m = n is kept: u[n] = G(s[n]) is solved consistently at
-each step by Newton iterations with a finite-difference Jacobian (second-order
-convergence in DT instead of first).
+each step (second-order convergence in DT instead of first): fixed-point iterations from
+the linear extrapolation of u, switched to Newton with a finite-difference Jacobian when
+they contract slowly (a stiff direct term). A step is converged when the residual is
+below ``tol (1 + |G|)``, or, for the fixed point, when the error of the accepted G
+estimated from the contraction rate rho of the last two residuals, rho / (1 - rho) times
+the residual, is (the accepted value is G of the last iterate, one contraction closer to
+the fixed point than the residual says: usually one evaluation of the graph fewer).
 
 The history sum is done by divide and conquer on a power-of-two grid: the
 contribution of u[l:mid] to s[mid:r] is one FFT convolution, the leaves (``leaf``
@@ -156,7 +161,13 @@ def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, 
                 res[a] = uk[a] - g[a]
                 rmax = max(rmax, abs(res[a]))
                 gmax = max(gmax, abs(g[a]))
-            if rmax <= tol * (1.0 + gmax) or it >= maxit:
+            done = rmax <= tol * (1.0 + gmax)
+            if not done and not newton and it >= 1:
+                # fixed point: the accepted g's error is rho / (1 - rho) of this residual, with the
+                # contraction rho estimated from the last two residuals
+                rho = rmax / rprev
+                done = rho < 0.5 and rho * rmax <= (1.0 - rho) * tol * (1.0 + gmax)
+            if done or it >= maxit:
                 break
             it += 1
             if not newton and it > 1 and rmax > 0.25 * rprev:
