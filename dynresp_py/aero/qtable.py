@@ -88,8 +88,8 @@ class TabulatedAero:
     def q_terms(self, k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``Q(ik_f) = sum_p c[f, p] B[idx[f, p]]`` (see :func:`dynresp_py.aero.base.q_terms`)."""
         j, dx = self._locate(k)
-        c = dx[:, None] ** np.arange(4)
-        return c.astype(complex), 4 * j[:, None] + np.arange(4), self._coefficients()
+        c = np.vander(dx, 4, increasing=True).astype(complex)  # (k - k_j)^p, p = 0..3
+        return c, 4 * j[:, None] + np.arange(4), self._coefficients()
 
     def q_matrix(self, k: np.ndarray) -> np.ndarray:
         """Q at reduced frequencies ``k`` (nk_out,) -> (nk_out, n, n) complex."""

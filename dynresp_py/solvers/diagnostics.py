@@ -353,10 +353,21 @@ class _Zone:
     A: np.ndarray
     tw: np.ndarray
     amplitude: float
+    _env: dict[int, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict, repr=False)
 
     @property
     def cycles(self) -> float:
         return self.f * self.zone
+
+    def suffix_envelope(self, t0: float, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """``_envelope(x[keep], t[keep], k L)`` for ``keep = t >= t0`` (a suffix of the zone): its
+        windows are aligned on the zone's end, so they are the last ones of the zone's own k-cycle
+        envelope, which is formed once per k (the same numbers, from the same samples)."""
+        if k not in self._env:
+            self._env[k] = _envelope(self.x, self.t, k * self.L)
+        Ak, twk = self._env[k]
+        m = (self.t.size - int(np.searchsorted(self.t, t0, side="left"))) // (k * self.L)
+        return (Ak[Ak.size - m:], twk[twk.size - m:]) if m > 0 else (np.zeros(0), np.zeros(0))
 
 
 @dataclass
@@ -391,7 +402,7 @@ def _zone_of(s: np.ndarray, time: np.ndarray, t_start: float, zone_end: float,
     L = max(2, min(L, x.size // 4))
     A, tw = _envelope(x, t, L)
     tail = A[-max(1, A.size // 8):]  # the final amplitude: the last eighth of the zone
-    return _Zone(t, x, dt, zone, pk, f, L, A, tw, float(np.mean(tail)) if tail.size else 0.0)
+    return _Zone(t, x, dt, zone, pk, f, L, A, tw, float(np.mean(tail)) if tail.size else 0.0, {1: (A, tw)})
 
 
 def _fit_starts(z: _Zone) -> list[float]:
@@ -420,10 +431,9 @@ def _transient_end(z: _Zone) -> int | None:
 def _best_fit(z: _Zone, t_s: float) -> tuple[float, float, float, float, int] | None:
     """The least uncertain growth-rate fit from ``t_s`` to the end over envelopes of 1..8 cycles:
     (sigma, standard error, Student-t factor, span s, cycles a window k)."""
-    keep = z.t >= t_s - 1e-12 * z.zone
     best = None
     for k in WINDOW_CYCLES:  # the envelope over k cycles: the least uncertain fit decides
-        Ak, twk = _envelope(z.x[keep], z.t[keep], k * z.L)
+        Ak, twk = z.suffix_envelope(t_s - 1e-12 * z.zone, k)
         if Ak.size < MIN_WINDOWS:
             break
         sig, se, dof = _fit(twk, np.log(np.maximum(Ak, 1e-300)))
@@ -468,8 +478,7 @@ def _bounded(z: _Zone, t0: float, k: int, sgn: float) -> bool:
     length (sliding): bounded when one of them, after the start (the envelope rose and came back, or
     fell and came back for ``sgn`` < 0), reaches it; or when the fit over the whole span from ``t0``
     is not significant in the same direction (the growth is not consistent)."""
-    keep = z.t >= t0
-    Ak, twk = _envelope(z.x[keep], z.t[keep], k * z.L)
+    Ak, twk = z.suffix_envelope(t0, k)
     q = Ak.size // 4
     if q < 1 or Ak.size < MIN_WINDOWS:
         return False
@@ -487,8 +496,7 @@ def _bounded(z: _Zone, t0: float, k: int, sgn: float) -> bool:
 def _block_means(z: _Zone, t0: float, k: int, nb: int) -> tuple[np.ndarray, np.ndarray] | None:
     """The mean log-envelope (over k cycles) in ``nb`` equal blocks from ``t0`` to the end, and the
     block centres (s); None when a block would hold fewer than 2 envelope windows."""
-    keep = z.t >= t0
-    Ak, twk = _envelope(z.x[keep], z.t[keep], k * z.L)
+    Ak, twk = z.suffix_envelope(t0, k)
     if Ak.size < 2 * nb:
         return None
     y = np.log(np.maximum(Ak, 1e-300))
@@ -554,12 +562,17 @@ def _replace(fit: _Fit, status: str, note: str) -> _Fit:
 
 def _best_fit_between(z: _Zone, a: float, b: float | None, k: int) -> tuple[float, float, float] | None:
     """Growth rate, standard error and Student-t factor of the k-cycle log-envelope over [a, b)."""
-    keep = (z.t >= a) & ((z.t < b) if b is not None else True)
-    Ak, twk = _envelope(z.x[keep], z.t[keep], k * z.L)
-    if Ak.size < MIN_WINDOWS:
-        Ak, twk = _envelope(z.x[keep], z.t[keep], z.L)
+    if b is None:  # a suffix of the zone
+        Ak, twk = z.suffix_envelope(a, k)
         if Ak.size < MIN_WINDOWS:
-            return None
+            Ak, twk = z.suffix_envelope(a, 1)
+    else:
+        keep = (z.t >= a) & (z.t < b)
+        Ak, twk = _envelope(z.x[keep], z.t[keep], k * z.L)
+        if Ak.size < MIN_WINDOWS:
+            Ak, twk = _envelope(z.x[keep], z.t[keep], z.L)
+    if Ak.size < MIN_WINDOWS:
+        return None
     sig, se, dof = _fit(twk, np.log(np.maximum(Ak, 1e-300)))
     return sig, se, _t_quantile(dof)
 

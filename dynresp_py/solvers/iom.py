@@ -23,6 +23,7 @@ from __future__ import annotations
 import hashlib
 import math
 import time as _time
+import weakref
 from collections import OrderedDict
 from dataclasses import dataclass, field
 
@@ -240,6 +241,27 @@ def _solve_stack(omega: np.ndarray, GM: np.ndarray, GC: np.ndarray, GK: np.ndarr
     return -1
 
 
+_SPLIT: dict[int, tuple[weakref.ref, np.ndarray, np.ndarray]] = {}
+
+
+def _split_terms(B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The real and imaginary parts of the fixed matrices ``B`` of :func:`q_terms` as contiguous
+    float arrays (``Bim`` with 0 matrices when B is real, as for strips). An aerodynamic model that
+    returns the same ``B`` on every call (a table's spline coefficients, a strip set's modal
+    matrices) has it split once, while that array lives."""
+    hit = _SPLIT.get(id(B))
+    if hit is not None and hit[0]() is B:
+        return hit[1], hit[2]
+    n = B.shape[1]
+    Bre = np.ascontiguousarray(B.real, dtype=float)
+    Bim = np.ascontiguousarray(B.imag, dtype=float) if np.iscomplexobj(B) and B.imag.any() \
+        else np.zeros((0, n, n))
+    if len(_SPLIT) > 16:
+        _SPLIT.clear()
+    _SPLIT[id(B)] = (weakref.ref(B), Bre, Bim)
+    return Bre, Bim
+
+
 class _Solver:
     """Exact solves of the linear block at chosen FFT frequencies (aero evaluated only there)."""
 
@@ -265,9 +287,7 @@ class _Solver:
             else:
                 c, ti, B = (np.zeros((sel.size, 0), dtype=complex), np.zeros((sel.size, 0), dtype=np.int64),
                             np.zeros((0, n, n), dtype=complex))
-            Bre = np.ascontiguousarray(B.real, dtype=float)
-            Bim = np.ascontiguousarray(B.imag, dtype=float) if np.iscomplexobj(B) and B.imag.any() \
-                else np.zeros((0, n, n))
+            Bre, Bim = _split_terms(B)
             out = X[i0:i0 + sel.size]  # a contiguous view: the kernel writes there
             bad = _solve_stack(om, self.GM, self.GC, self.GK, np.ascontiguousarray(c, dtype=complex),
                                np.ascontiguousarray(ti, dtype=np.int64), Bre, Bim, self.q, self.rhs, out)
