@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.linalg import lu_factor, lu_solve
-from scipy.special import exp1, j0, j1, y0, y1
+from scipy.special import exp1, hankel2, j0, j1, y0, y1
 
 from dynresp_py.aero import theodorsen as th
 from dynresp_py.aero.base import AeroSum
@@ -32,6 +32,10 @@ def _c_bessel(k):
 def test_theodorsen_function_matches_bessel_form_and_table():
     k = np.geomspace(1e-4, 50.0, 200)
     np.testing.assert_allclose(theodorsen_c(k), _c_bessel(k), rtol=1e-12, atol=1e-13)
+    # and against the Hankel functions of scipy's AMOS routines (another implementation than the
+    # real Bessel functions the solver uses)
+    h1, h0 = hankel2(1, k), hankel2(0, k)
+    np.testing.assert_allclose(theodorsen_c(k), h1 / (h1 + 1j * h0), rtol=1e-12, atol=1e-13)
     # published values (Theodorsen 1935 / Bisplinghoff table 5-1), 4 digits
     table = {0.1: (0.8319, -0.1723), 0.5: (0.5979, -0.1507), 1.0: (0.5394, -0.1003), 0.05: (0.9090, -0.1306)}
     for kk, (F, G) in table.items():

@@ -362,3 +362,21 @@ def test_a_slowing_decay_is_still_decaying() -> None:
     logA = np.where(T < t_knee, -0.8 * (T - T0), -0.8 * (t_knee - T0) - 0.16 * (T - t_knee))
     v = verdict(np.exp(logA) * np.sin(W * T))
     assert v["status"] == "decaying", v["reason"]
+
+
+def test_suffix_envelopes_are_the_envelopes_of_the_suffixes() -> None:
+    """The verdict slices the k-cycle envelope of a zone's suffix from the zone's own (both windowed
+    from the zone's end): the same numbers as the envelope of the suffix formed on its own."""
+    from dynresp_py.solvers.diagnostics import _envelope, _zone_of
+
+    rng = np.random.default_rng(5)
+    t = np.arange(5003) * 1e-3
+    x = np.exp(0.3 * t) * np.sin(2 * np.pi * 7.3 * t) + 0.01 * rng.normal(size=t.size)
+    z = _zone_of(x, t, 0.0, t[-1] + 1e-3, None)
+    assert z is not None
+    for t0 in (0.0, 0.37, 1.2345, 2.5, 4.9, 5.1):
+        for k in (1, 2, 4, 8):
+            keep = z.t >= t0
+            want = _envelope(z.x[keep], z.t[keep], k * z.L)
+            got = z.suffix_envelope(t0, k)
+            assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
