@@ -248,7 +248,7 @@ def _split_terms(B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The real and imaginary parts of the fixed matrices ``B`` of :func:`q_terms` as contiguous
     float arrays (``Bim`` with 0 matrices when B is real, as for strips). An aerodynamic model that
     returns the same ``B`` on every call (a table's spline coefficients, a strip set's modal
-    matrices) has it split once, while that array lives."""
+    matrices) has it split once; the parts are dropped with ``B``."""
     hit = _SPLIT.get(id(B))
     if hit is not None and hit[0]() is B:
         return hit[1], hit[2]
@@ -256,9 +256,8 @@ def _split_terms(B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     Bre = np.ascontiguousarray(B.real, dtype=float)
     Bim = np.ascontiguousarray(B.imag, dtype=float) if np.iscomplexobj(B) and B.imag.any() \
         else np.zeros((0, n, n))
-    if len(_SPLIT) > 16:
-        _SPLIT.clear()
     _SPLIT[id(B)] = (weakref.ref(B), Bre, Bim)
+    weakref.finalize(B, _SPLIT.pop, id(B), None)
     return Bre, Bim
 
 
