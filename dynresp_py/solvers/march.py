@@ -11,9 +11,9 @@ that the march and the final frequency-domain rebuild are the same operator, see
 each step (second-order convergence in DT instead of first): fixed-point iterations from
 the linear extrapolation of u, switched to Newton with a finite-difference Jacobian when
 they contract slowly (a stiff direct term). A step is converged when the residual is
-below ``tol (1 + |G|)``, or, for the fixed point, when the error of the accepted G
-estimated from the contraction rate rho of the last two residuals, rho / (1 - rho) times
-the residual, is (the accepted value is G of the last iterate, one contraction closer to
+below ``tol (1 + |G|)``, or, for the fixed point, when the error of the accepted G is: that
+error is estimated as rho / (1 - rho) times the residual, rho the contraction rate of the
+last two residuals (the accepted value is G of the last iterate, one contraction closer to
 the fixed point than the residual says: usually one evaluation of the graph fewer).
 
 The history sum is done by divide and conquer on a power-of-two grid: the
