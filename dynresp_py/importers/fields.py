@@ -60,9 +60,14 @@ class F:
         """Highest field position present."""
         return len(self.card.fields) + 1
 
+    def filled(self, pos: int) -> list[tuple[int, str]]:
+        """``(position, text)`` of the non-blank fields from ``pos`` on (continuation markers
+        already removed)."""
+        return [(p, t) for p in range(pos, self.n() + 1) if (t := self.text(p)) is not None]
+
     def reals_from(self, pos: int) -> list[float]:
-        """The non-blank fields from ``pos`` on, as reals (continuation markers already removed)."""
-        return [self.real(p) for p in range(pos, self.n() + 1) if self.text(p) is not None]
+        """The non-blank fields from ``pos`` on, as reals."""
+        return [self.real(p) for p, _ in self.filled(pos)]
 
     def ints_thru(self, pos: int) -> list[int]:
         """A SET1-style list from ``pos``: ids and ``A THRU B`` ranges."""

@@ -207,10 +207,7 @@ def _usage(f: F, pos: int) -> str:
 def _flfact(c: RawCard) -> list[float]:
     f = F(c)
     vals: list[object] = []
-    for p in range(3, f.n() + 1):
-        t = f.text(p)
-        if t is None:
-            continue
+    for p, t in f.filled(3):
         if t.strip().upper() == "THRU":
             vals.append("THRU")
         elif p == 6 and len(vals) == 3 and vals[1] == "THRU":
@@ -266,10 +263,7 @@ def tabdmp1(c: RawCard) -> dict[str, Any]:
     (frequency, damping) pairs from field 10 up to ENDT; an odd or empty list is an error."""
     f = F(c)
     xy: list[float] = []
-    for p in range(10, f.n() + 1):
-        t = f.text(p)
-        if t is None:
-            continue
+    for p, t in f.filled(10):
         if t.strip().upper() == "ENDT":
             break
         xy.append(f.real(p))

@@ -108,10 +108,8 @@ def _boxes(f: F, kind: str, panels: dict[str, tuple[int, int]]) -> tuple[list[in
     if kind == "PANLST2":
         return [f.int(3)], f.ints_thru(4)
     macros, boxes = [], []
-    for p in range(3, f.n() + 1):
-        lab = f.word(p)
-        if lab is None:
-            continue
+    for p, t in f.filled(3):
+        lab = t.strip().upper()
         if lab not in panels:
             raise f.error(p, f"no CAERO7 with LABEL {lab}")
         wid, nb = panels[lab]
