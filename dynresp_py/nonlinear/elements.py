@@ -1,8 +1,9 @@
 """The nonlinear elements as compiled kernels, and the signal graph as a flat program.
 
-The graph of ``model.graph`` is flattened into arrays (``Program``): for node k, its
-input is ``sum_j w_j * signal[idx_j]`` over ``in_ptr[k]:in_ptr[k+1]``, its real
-parameters are ``rpar[rp_ptr[k]:rp_ptr[k+1]]`` and its state ``state[st_ptr[k]:st_ptr[k+1]]``.
+The graph of ``model.graph`` is flattened into arrays (``Program``): node k has a row of
+integers (its opcode, input range, parameter range, state range and sensor); its input is
+``sum_j w_j * signal[idx_j]`` over its input range, its real parameters are a slice of ``fp``
+and its state a slice of the state slots.
 :func:`eval_nodes` evaluates a range of nodes in order (a trial evaluation: it writes
 trial states, never the committed ones) and :func:`commit_nodes` accepts a step; both are
 numba-compiled and work on three packed arrays, so the compiled march passes no more
@@ -47,9 +48,16 @@ OPCODES = {n: k.opcode for n, k in KINDS.items()}
 
 
 # Header of the packed integer program ``ip`` (offsets into ip, fp and ws)
-H_K, H_NA, H_NS, H_OPS, H_INPTR, H_INIDX, H_RPPTR, H_STPTR, H_SENSOF, H_ACT, H_INW, H_RPAR, H_STATE, H_TRIAL, \
-    H_XPREV, H_SIN, H_SOUT, H_SIG, H_XIN, H_SENS = range(20)
-HEADER = 20
+H_K, H_NA, H_NS, H_NODES, H_INIDX, H_ACT, H_INW, H_STATE, H_TRIAL, H_XPREV, H_SIN, H_SOUT, H_SIG, H_XIN, \
+    H_SENS = range(15)
+HEADER = 15
+
+# One row of ``NODE_W`` integers per node at ``ip[H_NODES]``, everything the kernel reads of node k in
+# one place (measured: a third faster than one array per attribute): its opcode, its inputs
+# ``IN0:IN1`` (positions in the weights ``fp[H_INW:]`` and signal indices ``ip[H_INIDX:]``), its
+# parameters ``fp[R0:R1]`` (absolute), its state slots ``ST0:ST1`` and its sensor index (-1: none).
+N_OP, N_IN0, N_IN1, N_R0, N_R1, N_ST0, N_ST1, N_SENS = range(8)
+NODE_W = 8
 
 
 # --- the kernel functions, one per element kind ---------------------------------------
@@ -138,20 +146,20 @@ def _eval_nodes(k0: int, k1: int, ip: np.ndarray, fp: np.ndarray, ws: np.ndarray
     ``ws[sig + k]``; SLIDER writes trial element moments (from the committed ones), never the
     committed state. USERFUN nodes are left to the caller (their output is kept as it is).
     """
-    o_ops, o_inptr, o_inidx, o_rpptr = ip[H_OPS], ip[H_INPTR], ip[H_INIDX], ip[H_RPPTR]
-    o_stptr, o_sensof, o_inw, o_rpar = ip[H_STPTR], ip[H_SENSOF], ip[H_INW], ip[H_RPAR]
+    o_nodes, o_inidx, o_inw = ip[H_NODES], ip[H_INIDX], ip[H_INW]
     o_state, o_trial, o_xprev, o_sin = ip[H_STATE], ip[H_TRIAL], ip[H_XPREV], ip[H_SIN]
     o_sout, o_sig, o_xin, o_sens = ip[H_SOUT], ip[H_SIG], ip[H_XIN], ip[H_SENS]
     for k in range(k0, k1):
+        row = o_nodes + NODE_W * k
         x = 0.0
-        for j in range(ip[o_inptr + k], ip[o_inptr + k + 1]):
+        for j in range(ip[row + N_IN0], ip[row + N_IN1]):
             x += fp[o_inw + j] * ws[o_sig + ip[o_inidx + j]]
         ws[o_xin + k] = x
-        op = ip[o_ops + k]
-        r0 = o_rpar + ip[o_rpptr + k]
-        r1 = o_rpar + ip[o_rpptr + k + 1]
+        op = ip[row + N_OP]
+        r0 = ip[row + N_R0]
+        r1 = ip[row + N_R1]
         if op == OP_SENSOR:
-            out = ws[o_sens + ip[o_sensof + k]]
+            out = ws[o_sens + ip[row + N_SENS]]
         elif op == OP_GAIN or op == OP_SUM:
             out = x
         elif op == OP_SWITCH:
@@ -159,7 +167,7 @@ def _eval_nodes(k0: int, k1: int, ip: np.ndarray, fp: np.ndarray, ws: np.ndarray
         elif op == OP_USER:
             continue
         elif op == OP_TFUNC:  # linear, on increments, from the committed state and input
-            s0 = ip[o_stptr + k]
+            s0 = ip[row + N_ST0]
             out = tfunc_value(x, ws[o_xprev + k], fp, r0, ws, o_state + s0, o_trial + s0)
         else:
             xa = ws[o_sin + k] + x
@@ -174,7 +182,7 @@ def _eval_nodes(k0: int, k1: int, ip: np.ndarray, fp: np.ndarray, ws: np.ndarray
             elif op == OP_SIGNAL:  # a command read at t (its input is unused)
                 out = table_value(t, fp, r0, r1)
             elif op == OP_SLIDER:  # incremental from the committed state
-                s0 = ip[o_stptr + k]
+                s0 = ip[row + N_ST0]
                 out = slider_value(xa - ws[o_xprev + k], fp, r0, r1, ws, o_state + s0, o_trial + s0)
             else:
                 out = 0.0
@@ -186,10 +194,11 @@ def _commit_nodes(ip: np.ndarray, ws: np.ndarray) -> None:
     """Accept the last trial evaluation as the committed step (element states, absolute inputs).
 
     Every state slot is committed (trial -> state); only stateful kinds have slots."""
-    o_stptr, o_state, o_trial = ip[H_STPTR], ip[H_STATE], ip[H_TRIAL]
+    o_nodes, o_state, o_trial = ip[H_NODES], ip[H_STATE], ip[H_TRIAL]
     o_xprev, o_sin, o_xin = ip[H_XPREV], ip[H_SIN], ip[H_XIN]
     for k in range(ip[H_K]):
-        for j in range(ip[o_stptr + k], ip[o_stptr + k + 1]):
+        row = o_nodes + NODE_W * k
+        for j in range(ip[row + N_ST0], ip[row + N_ST1]):
             ws[o_state + j] = ws[o_trial + j]
         ws[o_xprev + k] = ws[o_sin + k] + ws[o_xin + k]
 
@@ -206,8 +215,9 @@ commit_nodes_inline = njit(cache=True, error_model="numpy", inline="always")(_co
 class Program:
     """The flat form of a signal graph: three packed arrays for the compiled kernels.
 
-    ``ip`` (int64): a header of offsets, then the opcodes, input pointers and indices, parameter
-    and state pointers, sensor indices and the actuators' signal indices. ``fp`` (float64): input
+    ``ip`` (int64): a header of offsets, then one row per node (``NODE_W`` integers: opcode, input
+    range, parameter range, state range, sensor index), the input signal indices and the actuators'
+    signal indices. ``fp`` (float64): input
     weights and element parameters. ``ws`` (float64, mutable): committed and trial element states,
     committed absolute inputs, static inputs and outputs, signal values, node inputs, sensors.
     The attributes ``sig``, ``xin``, ``state``, ``static_in`` ... are views into ``ws``.
@@ -222,7 +232,10 @@ class Program:
         self.users = users
         self.user_cards = user_cards or {}
         self.static_values: np.ndarray | None = None
-        ints = [ops, in_ptr, in_idx, rp_ptr, st_ptr, sens_of, act_sig]
+        o_rpar = len(in_w)  # the parameters follow the input weights in fp
+        rows = [[ops[k], in_ptr[k], in_ptr[k + 1], o_rpar + rp_ptr[k], o_rpar + rp_ptr[k + 1], st_ptr[k],
+                 st_ptr[k + 1], sens_of[k]] for k in range(K)]
+        ints = [[v for r in rows for v in r], in_idx, act_sig]
         offs, pos = [], HEADER
         for arr in ints:
             offs.append(pos)
@@ -231,9 +244,9 @@ class Program:
         for o, arr in zip(offs, ints, strict=True):
             ip[o:o + len(arr)] = arr
         ip[H_K], ip[H_NA], ip[H_NS] = K, len(act_sig), ns
-        ip[H_OPS], ip[H_INPTR], ip[H_INIDX], ip[H_RPPTR], ip[H_STPTR], ip[H_SENSOF], ip[H_ACT] = offs
+        ip[H_NODES], ip[H_INIDX], ip[H_ACT] = offs
         self.fp = np.array(list(in_w) + list(rpar), dtype=float)
-        ip[H_INW], ip[H_RPAR] = 0, len(in_w)
+        ip[H_INW] = 0
         sizes = [nst, nst, K, K, K, K, K, max(ns, 1)]
         wo = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
         ip[H_STATE:H_SENS + 1] = wo[:-1]
