@@ -126,6 +126,57 @@ def test_bounded_march_equals_brute_force(leaf: int) -> None:
     np.testing.assert_allclose(u[:, 0], ub, rtol=0, atol=N * 2.2e-16 * peak + 2.0 * 1e-11 * (1.0 + peak))
 
 
+TWO_BY_TWO = """MODE,1,0.0,2.0,0.0
+MODE,2,0.0,3.0,0.0
+PHI,1,1,1.0,0.0
+PHI,2,1,0.0,1.0
+TIMEF,1,0.0,{twf},0.002
+SENSOR,X1,1,1
+SENSOR,X2,2,1
+SUM,U1,X1,{c[0][0]},X2,{c[0][1]}
+SUM,U2,X1,{c[1][0]},X2,{c[1][1]}
+ACTUATOR,1,1,1,U1
+ACTUATOR,2,2,1,U2
+"""
+
+
+def _brute_force_linear(yl: np.ndarray, h: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """The O(N^2) sum of a linear loop u = c s, s = yl + sum_m h[n - m] u[m] (the direct term solved)."""
+    N, ns = yl.shape
+    na = h.shape[2]
+    u = np.zeros((N, na))
+    direct = np.eye(na) - c @ h[0]
+    for n in range(N):
+        hist = np.einsum("msa,ma->s", h[n:0:-1], u[:n]) if n else np.zeros(ns)
+        u[n] = np.linalg.solve(direct, c @ (yl[n] + hist))
+    return u
+
+
+@pytest.mark.parametrize("leaf", [M.LEAF, 64])
+def test_two_channel_batch_equals_brute_force(tmp_path: Path, leaf: int) -> None:
+    """Two sensors and two actuators, two runs marched as one batch: each equals the O(N^2) sum. With
+    ``leaf`` 64 the window holds 47 leaves, so the history goes through the divide-and-conquer nodes
+    above the uniformly partitioned spans as well as through the spans (the channel-coupled products
+    of both); tolerance as in :func:`test_bounded_march_equals_brute_force`."""
+    N = 3000
+    c = np.array([[-300.0, 120.0], [80.0, -250.0]])
+    deck = tmp_path / "two.dat"
+    deck.write_text(TWO_BY_TWO.format(twf=N * 0.002, c=c))
+    model = dr.build_model(deck)
+    rng = np.random.default_rng(11)
+    t = model.window.time
+    h = rng.normal(size=(N, 2, 2)) * np.exp(-0.5 * t)[:, None, None]
+    h *= 0.5 / (np.abs(c).sum(axis=1).max() * np.abs(h).sum(axis=0).max())  # a contraction (gain 0.5)
+    yls = [rng.normal(size=(N, 2)) for _ in range(2)]
+    progs = [compile_graph(model.graph) for _ in yls]
+    out = M.march_batch(yls, h, progs, t, leaf=leaf)
+    for yl, (u, _, stats) in zip(yls, out, strict=True):
+        ub = _brute_force_linear(yl, h, c)
+        peak = np.abs(ub).max()
+        assert stats["unconverged_steps"] == 0
+        np.testing.assert_allclose(u, ub, rtol=0, atol=N * 2.2e-16 * peak + 2.0 * 1e-11 * (1.0 + peak))
+
+
 def _userfun_deck(tmp_path: Path, element: str) -> Path:
     shutil.copy(HERE / "userfp.py", tmp_path / "userfp.py")
     base = OSC.read_text().replace("GAIN,SPRING,X,-400.0\n", "")

@@ -17,10 +17,12 @@ last two residuals (the accepted value is G of the last iterate, one contraction
 the fixed point than the residual says: usually one evaluation of the graph fewer).
 
 The history sum is done by divide and conquer on a power-of-two grid: the
-contribution of u[l:mid] to s[mid:r] is one FFT convolution, the leaves (``leaf``
-steps) are marched directly in a compiled kernel, where the history from the leaf's own
-earlier steps is one contiguous (vectorized) dot product per step with h reversed. The
-cost grows as N log^2 N (the FFT nodes) plus N ``leaf`` / 2 multiply-adds (the leaves).
+contribution of u[l:mid] to s[mid:r] is one FFT convolution; below, spans of up to ``SPAN``
+leaves are uniformly partitioned (one transform of each leaf's inputs, one inverse transform
+of the summed products before each leaf: :class:`_History`). The leaves (``leaf`` steps) are
+marched directly in a compiled kernel, where the history from the leaf's own earlier steps is
+one contiguous (vectorized) dot product per step with h reversed. The cost grows as
+N log^2 N (the FFT nodes) plus N ``leaf`` / 2 multiply-adds (the leaves).
 
 Layer 5 (tests/test_layers.py): imported within ``solvers`` and by io and the layers above.
 """
@@ -256,57 +258,16 @@ def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: f
     the forced part (samples 0 .. ``forced_end`` - 1), checked at every step, the march
     stops: the statistics hold ``stop_index`` (the first sample not marched; -1 when it ran to the
     end) and ``u`` and ``sigs`` are 0 from there on. ``leaf``: the leaf length in steps (default
-    :func:`leaf_size`).
+    :func:`leaf_size`). ``spectra``: the kernel spectra of earlier marches on the same ``h``
+    (filled here). ``progress``: a progress bar of the steps on stderr.
     """
-    N, ns = yl.shape
-    na = h.shape[2]
-    leaf = leaf_size(ns, na) if leaf is None else leaf
-    S = len(prog.names)
-    u = np.zeros((N, na))
-    sigs = np.zeros((N, S))
-    orders = np.zeros(ns, dtype=np.int64) if orders is None else np.asarray(orders, dtype=np.int64)
-    xh = np.zeros((N, ns))
-    dt = float(time[1] - time[0]) if N > 1 else 1.0
-    hist = np.zeros((N, ns))
-    stats = np.array([0, 0, -1], dtype=np.int64)  # max iterations, unconverged steps, stop index
-    leaf_fn = _leaf_function(prog, (yl, hist, h, u, sigs, time),
-                             (tol, maxit, stats, orders, xh, dt, _reversed_h(h, leaf))
-                             + _early_stop(divlim, forced_end, ns))
-    top = leaf
-    while top < N:
-        top *= 2
-    cache: dict[int, np.ndarray] = {} if spectra is None else spectra
-    bar = _progress_bar(N) if progress else None
-    state = {"stop": -1}
-
-    def spectrum(L: int) -> np.ndarray:
-        return _h_spectrum(h, L, cache)
-
-    def solve(lo: int, hi: int) -> None:
-        if lo >= N or state["stop"] >= 0:
-            return
-        if hi - lo <= leaf:
-            leaf_fn(lo, min(hi, N))
-            state["stop"] = int(stats[2])
-            if bar is not None:
-                bar.update(min(hi, N) - lo)
-            return
-        mid = (lo + hi) // 2
-        solve(lo, mid)
-        if mid < N and state["stop"] < 0:
-            _add_history(hist, spectrum(hi - lo), u, lo, mid, hi)
-        solve(mid, hi)
-
+    bar = _progress_bar(yl.shape[0]) if progress else None
     try:
-        solve(0, top)
+        return march_batch([yl], h, [prog], time, tol, maxit, leaf, orders, [divlim], [forced_end], spectra,
+                           on_leaf=bar.update if bar is not None else None)[0]
     finally:
         if bar is not None:
             bar.close()
-    stop = int(state["stop"])
-    if stop >= 0:
-        u[stop:] = 0.0
-        sigs[stop:] = 0.0
-    return u, sigs, {"max_iterations": int(stats[0]), "unconverged_steps": int(stats[1]), "stop_index": stop}
 
 
 def _h_spectrum(h: np.ndarray, L: int, cache: dict[int, np.ndarray]) -> np.ndarray:
@@ -319,18 +280,6 @@ def _h_spectrum(h: np.ndarray, L: int, cache: dict[int, np.ndarray]) -> np.ndarr
         hl[:m] = h[:m]
         cache[L] = np.fft.rfft(hl, axis=0)
     return cache[L]
-
-def _add_history(hist: np.ndarray, Hs: np.ndarray, u: np.ndarray, lo: int, mid: int, hi: int) -> None:
-    """Add the convolution of the inputs ``u[lo:mid]`` with h (spectrum ``Hs`` of length hi - lo) to the
-    history of the steps mid .. hi-1 (one FFT product: the divide-and-conquer node)."""
-    L, N = hi - lo, hist.shape[0]
-    U = np.fft.rfft(u[lo:mid], n=L, axis=0)
-    if Hs.shape[1] == 1 and Hs.shape[2] == 1:
-        C = np.fft.irfft(Hs[:, 0, 0] * U[:, 0], n=L)[:, None]
-    else:
-        C = np.fft.irfft(np.einsum("fsa,fa->fs", Hs, U), n=L, axis=0)
-    end = min(hi, N)
-    hist[mid:end] += C[mid - lo:end - lo]
 
 def _leaf_function(prog: Program, arrays: tuple, settings: tuple) -> Callable[[int, int], None]:
     """The leaf of the march over steps lo..hi-1: the compiled ``_leaf``, or the same body run by
@@ -398,13 +347,14 @@ class _BatchRun:
 def march_batch(yls: list[np.ndarray], h: np.ndarray, progs: list[Program], time: np.ndarray,
                 tol: float = 1e-11, maxit: int = 25, leaf: int | None = None, orders: np.ndarray | None = None,
                 divlims: list[float | None] | None = None, forced_ends: list[int] | None = None,
-                spectra: dict | None = None) -> list[tuple[np.ndarray, np.ndarray, dict[str, int]]]:
+                spectra: dict | None = None,
+                on_leaf: Callable[[int], object] | None = None) -> list[tuple[np.ndarray, np.ndarray, dict[str, int]]]:
     """:func:`march` for several runs that share the impulse responses ``h`` (one linear block):
     run r has its own forced response ``yls[r]`` (N, ns), nonlinear block ``progs[r]``, early-stop
-    limit ``divlims[r]`` and forced part ``forced_ends[r]``. The runs go through the divide and
-    conquer together: at every node the history convolutions of all runs still marching are one
-    FFT over the batch; the leaves are marched run by run. Returns :func:`march`'s triple per run
-    (the same values to rounding as one :func:`march` call each)."""
+    limit ``divlims[r]`` and forced part ``forced_ends[r]``. The runs go through the convolution
+    together (:class:`_History`): every history FFT is one transform over the runs still marching;
+    the leaves are marched run by run (``on_leaf(steps)`` after each). Returns :func:`march`'s
+    triple per run (the same values to rounding as one :func:`march` call each)."""
     R = len(progs)
     if R == 0:
         return []
@@ -417,37 +367,111 @@ def march_batch(yls: list[np.ndarray], h: np.ndarray, progs: list[Program], time
     hr = _reversed_h(h, leaf)
     runs = [_BatchRun(yls[r], h, hr, progs[r], time, tol, maxit, orders, divlims[r], forced_ends[r])
             for r in range(R)]
-    cache: dict[int, np.ndarray] = {} if spectra is None else spectra
-    top = leaf
-    while top < N:
-        top *= 2
+    _History(h, leaf, runs, {} if spectra is None else spectra, on_leaf).solve()
+    return [r.result() for r in runs]
 
-    def spectrum(L: int) -> np.ndarray:
-        return _h_spectrum(h, L, cache)
 
-    def solve(lo: int, hi: int) -> None:
-        live = [r for r in runs if r.stop < 0]
-        if lo >= N or not live:
+SPAN = 16
+"""The most leaves in one uniformly partitioned span of the history convolution (:class:`_History`)."""
+SPAN_BYTES = 64 * 2**20
+"""The spectra one span keeps (its inputs' per run and the kernel segments') stay below this."""
+
+
+class _History:
+    """The history sums of the march, ``sum_{m < leaf start} h[n - m] u[m]``, for a batch of runs.
+
+    Two levels. Above, divide and conquer on a power-of-two grid: the contribution of u[l:mid] to
+    s[mid:r] is one FFT convolution of length r - l (its cost grows as N log^2 N). Below, spans of
+    up to ``SPAN`` leaves of B steps are uniformly partitioned: each leaf's inputs are transformed
+    once (length 2B), and before leaf i of a span is marched its history from the span's earlier
+    leaves j is one inverse transform of ``sum_j U_j G_(i-j)``, G_d the spectrum of the kernel
+    segment h[(d-1)B : (d+1)B] (lags up to 2B - 1 from each leaf; the second half of the length-2B
+    circular convolution is exact, no wrap-round). A span costs two transforms of length 2B per
+    leaf instead of the log2(span) levels of larger ones. The kernel spectra are kept in ``cache``
+    (the linear block's: shared by every run on it)."""
+
+    def __init__(self, h: np.ndarray, leaf: int, runs: list[_BatchRun], cache: dict,
+                 on_leaf: Callable[[int], object] | None) -> None:
+        self.h, self.leaf, self.runs, self.cache, self.on_leaf = h, leaf, runs, cache, on_leaf
+        self.N, self.ns, self.na = h.shape
+        per_leaf = 16 * (leaf + 1) * self.na * (len(runs) + self.ns)
+        self.span = max(1, min(SPAN, SPAN_BYTES // per_leaf))
+
+    def solve(self) -> None:
+        """March every run over the window."""
+        top = self.leaf
+        while top < self.N:
+            top *= 2
+        self._node(0, top)
+
+    def _live(self) -> list[_BatchRun]:
+        return [r for r in self.runs if r.stop < 0]
+
+    def _node(self, lo: int, hi: int) -> None:
+        if lo >= self.N or not self._live():
             return
-        if hi - lo <= leaf:
-            for r in live:
-                r.leaf(lo, min(hi, N))
+        if hi - lo <= self.span * self.leaf:
+            self._span(lo, hi)
             return
         mid = (lo + hi) // 2
-        solve(lo, mid)
-        live = [r for r in runs if r.stop < 0]
-        if mid < N and live:
+        self._node(lo, mid)
+        live = self._live()
+        if mid < self.N and live:
             L = hi - lo
-            Hs = spectrum(L)
             U = np.fft.rfft(np.stack([r.u[lo:mid] for r in live], axis=1), n=L, axis=0)  # (f, R, na)
-            if ns == 1 and na == 1:
-                C = np.fft.irfft(Hs[:, 0, 0, None] * U[:, :, 0], n=L, axis=0)[:, :, None]
-            else:
-                C = np.fft.irfft(np.einsum("fsa,fra->frs", Hs, U), n=L, axis=0)
-            end = min(hi, N)
+            C = np.fft.irfft(self._times(self._spectrum(L), U), n=L, axis=0)
+            end = min(hi, self.N)
             for k, r in enumerate(live):
                 r.hist[mid:end] += C[mid - lo:end - lo, k]
-        solve(mid, hi)
+        self._node(mid, hi)
 
-    solve(0, top)
-    return [r.result() for r in runs]
+    def _span(self, lo: int, hi: int) -> None:
+        """March leaves lo, lo + B, ... (< hi) with the uniformly partitioned history."""
+        B, N = self.leaf, self.N
+        nb = (min(hi, N) - lo + B - 1) // B
+        G = self._segments(nb) if nb > 1 else None
+        Us = np.zeros((max(nb - 1, 0), B + 1, len(self.runs), self.na), dtype=complex)
+        for i in range(nb):
+            a, b = lo + i * B, min(lo + (i + 1) * B, N)
+            if not self._live():
+                return
+            if i > 0:  # the history from leaves 0..i-1 of the span: G_i .. G_1 against U_0 .. U_(i-1)
+                S = self._times(G[i - 1::-1], Us[:i], summed=True)
+                C = np.fft.irfft(S, n=2 * B, axis=0)[B:B + b - a]
+                for k, r in enumerate(self.runs):
+                    if r.stop < 0:
+                        r.hist[a:b] += C[:, k]
+            for r in self._live():
+                r.leaf(a, b)
+            if self.on_leaf is not None:
+                self.on_leaf(b - a)
+            if i < nb - 1:
+                Us[i] = np.fft.rfft(np.stack([r.u[a:b] for r in self.runs], axis=1), n=2 * B, axis=0)
+
+    def _times(self, H: np.ndarray, U: np.ndarray, summed: bool = False) -> np.ndarray:
+        """The kernel spectra H (..., f, ns, na) times the input spectra U (..., f, R, na), summed over
+        the actuators (and with ``summed`` over the leading axis): (f, R, ns)."""
+        if self.ns == 1 and self.na == 1:
+            P = H[..., 0, 0][..., None] * U[..., 0]
+            return (P.sum(axis=0) if summed else P)[..., None]
+        return np.einsum("jfsa,jfra->frs" if summed else "fsa,fra->frs", H, U)
+
+    def _spectrum(self, L: int) -> np.ndarray:
+        """The rfft of h cut or zero-padded to length L (a divide-and-conquer node's kernel)."""
+        return _h_spectrum(self.h, L, self.cache)
+
+    def _segments(self, nb: int) -> np.ndarray:
+        """G (nb - 1, B + 1, ns, na): G[d - 1] the spectrum of the kernel segment h[(d-1)B : (d+1)B]
+        (0 beyond the window), d = 1 .. nb - 1 (kept for the span's largest nb)."""
+        B = self.leaf
+        key = ("segments", B)
+        G = self.cache.get(key)
+        if G is None or G.shape[0] < nb - 1:
+            g = np.zeros((nb - 1, 2 * B, self.ns, self.na))
+            for d in range(1, nb):
+                a, b = (d - 1) * B, min((d + 1) * B, self.N)
+                if a < b:
+                    g[d - 1, :b - a] = self.h[a:b]
+            G = np.fft.rfft(g, axis=1)
+            self.cache[key] = G
+        return G[:nb - 1]
