@@ -177,6 +177,28 @@ def test_two_channel_batch_equals_brute_force(tmp_path: Path, leaf: int) -> None
         np.testing.assert_allclose(u, ub, rtol=0, atol=N * 2.2e-16 * peak + 2.0 * 1e-11 * (1.0 + peak))
 
 
+def test_two_channel_stiff_direct_term_equals_brute_force(tmp_path: Path) -> None:
+    """A direct term that makes the step's fixed point diverge (c h[0] has a spectral radius of 3):
+    the step switches to Newton with the two-by-two Jacobian (``dense.lu_solve``) and the march
+    still equals the O(N^2) sum; tolerance as above."""
+    N = 1500
+    c = np.array([[-300.0, 120.0], [80.0, -250.0]])
+    deck = tmp_path / "two.dat"
+    deck.write_text(TWO_BY_TWO.format(twf=N * 0.002, c=c))
+    model = dr.build_model(deck)
+    rng = np.random.default_rng(5)
+    t = model.window.time
+    h = rng.normal(size=(N, 2, 2)) * np.exp(-0.5 * t)[:, None, None]
+    h *= 0.2 / (np.abs(c).sum(axis=1).max() * np.abs(h[1:]).sum(axis=0).max())
+    h[0] = np.linalg.solve(c, -3.0 * np.eye(2))  # c h[0] = -3 I: the fixed point would diverge
+    yl = rng.normal(size=(N, 2))
+    u, _, stats = M.march(yl, h, compile_graph(model.graph), t, leaf=64)
+    ub = _brute_force_linear(yl, h, c)
+    peak = np.abs(ub).max()
+    assert stats["unconverged_steps"] == 0
+    np.testing.assert_allclose(u, ub, rtol=0, atol=N * 2.2e-16 * peak + 2.0 * 1e-11 * (1.0 + peak))
+
+
 def _userfun_deck(tmp_path: Path, element: str) -> Path:
     shutil.copy(HERE / "userfp.py", tmp_path / "userfp.py")
     base = OSC.read_text().replace("GAIN,SPRING,X,-400.0\n", "")

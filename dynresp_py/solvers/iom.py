@@ -37,6 +37,7 @@ from ..model.model import Model
 from ..nonlinear.elements import apply_preloads, compile_graph, reset_users
 from ..result import Result
 from . import diagnostics
+from .dense import lu_solve
 from .march import march, march_batch
 
 CHUNK_BYTES = 64 * 2**20
@@ -179,49 +180,6 @@ def _fill_matrix(w: float, f: int, GM: np.ndarray, GC: np.ndarray, GK: np.ndarra
                         Ai[i, j] -= ci * br
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def _lu_solve(Ar: np.ndarray, Ai: np.ndarray, x: np.ndarray) -> bool:  # pragma: no cover (compiled)
-    """x (n, m) = A^-1 rhs for [A | rhs] = Ar + i Ai (n, n + m), overwritten: LU with partial pivoting
-    (the largest |a|^2 of the column), every row operation a contiguous real loop. False when A is
-    exactly singular."""
-    n, m = x.shape
-    nw = n + m
-    for c in range(n):
-        p = c
-        big = Ar[c, c] ** 2 + Ai[c, c] ** 2
-        for r in range(c + 1, n):
-            a = Ar[r, c] ** 2 + Ai[r, c] ** 2
-            if a > big:
-                big = a
-                p = r
-        if not big > 0.0:
-            return False
-        if p != c:
-            for j in range(c, nw):
-                t = Ar[c, j]
-                Ar[c, j] = Ar[p, j]
-                Ar[p, j] = t
-                t = Ai[c, j]
-                Ai[c, j] = Ai[p, j]
-                Ai[p, j] = t
-        pr = Ar[c, c] / big  # 1 / pivot
-        pi = -Ai[c, c] / big
-        for r in range(c + 1, n):
-            lr = Ar[r, c] * pr - Ai[r, c] * pi
-            li = Ar[r, c] * pi + Ai[r, c] * pr
-            if lr != 0.0 or li != 0.0:
-                for j in range(c + 1, nw):
-                    Ar[r, j] -= lr * Ar[c, j] - li * Ai[c, j]
-                    Ai[r, j] -= lr * Ai[c, j] + li * Ar[c, j]
-    for j in range(m):
-        for i in range(n - 1, -1, -1):
-            acc = complex(Ar[i, n + j], Ai[i, n + j])
-            for kk in range(i + 1, n):
-                acc -= complex(Ar[i, kk], Ai[i, kk]) * x[kk, j]
-            x[i, j] = acc / complex(Ar[i, i], Ai[i, i])
-    return True
-
-
 @njit(cache=True, error_model="numpy")
 def _solve_stack(omega: np.ndarray, GM: np.ndarray, GC: np.ndarray, GK: np.ndarray, coef: np.ndarray,
                  idx: np.ndarray, Bre: np.ndarray, Bim: np.ndarray, q: float, rhs: np.ndarray,
@@ -229,14 +187,14 @@ def _solve_stack(omega: np.ndarray, GM: np.ndarray, GC: np.ndarray, GK: np.ndarr
     """X[f] = A(i omega_f)^-1 rhs with A = -omega^2 GM + i omega GC + GK - q sum_j coef[f, j] B[idx[f, j]]
     (the aerodynamic terms of :func:`dynresp_py.aero.base.q_terms`; coef has 0 columns without
     aerodynamics), B = Bre + i Bim (``Bim`` with 0 matrices when B is real, as for strips), one
-    small matrix at a time (no (nf, n, n) temporaries): :func:`_fill_matrix`, :func:`_lu_solve`.
+    small matrix at a time (no (nf, n, n) temporaries): :func:`_fill_matrix`, :func:`.dense.lu_solve`.
     Returns the index of the first exactly singular A, or -1."""
     n = GM.shape[0]
     Ar = np.empty((n, n + rhs.shape[1]))
     Ai = np.empty((n, n + rhs.shape[1]))
     for f in range(omega.size):
         _fill_matrix(omega[f], f, GM, GC, GK, coef, idx, Bre, Bim, q, rhs, Ar, Ai)
-        if not _lu_solve(Ar, Ai, X[f]):
+        if not lu_solve(Ar, Ai, X[f]):
             return f
     return -1
 

@@ -35,7 +35,8 @@ from collections.abc import Callable
 import numpy as np
 from numba import njit
 
-from ..nonlinear.elements import H_ACT, H_K, H_SENS, H_SIG, Program, commit_nodes_inline, eval_nodes_inline
+from ..nonlinear.elements import H_ACT, H_K, H_SENS, H_SIG, Program, commit_nodes_inline, eval_nodes
+from .dense import lu_solve
 
 LEAF = 1024
 """Leaf length (steps) for one sensor and one actuator; see :func:`leaf_size`."""
@@ -116,10 +117,10 @@ def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, 
     exceeds ``divlim`` times its peak, ``stats[2]`` = the next sample and the march returns.
 
     It is one piece because it is the numba kernel of the march: the inner loop (convolution
-    history, fixed-point iterations, graph evaluation and commit of each step) is compiled as a
-    single nopython function, and the Python fallback re-binds this same code object with other
-    graph kernels (``_python_leaf``); split into calls, every step would cross function
-    boundaries the compiler cannot always inline and the two paths could drift apart."""
+    history, fixed-point iterations and commit of each step, calling the compiled graph
+    evaluation) is compiled as a single nopython function, and the Python fallback re-binds this
+    same code object with other graph kernels (``_python_leaf``), so the two paths cannot drift
+    apart."""
     ns = yl.shape[1]
     na = h.shape[2]
     K = ip[H_K]
@@ -129,7 +130,9 @@ def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, 
     g = np.empty(na)
     gp = np.empty(na)
     res = np.empty(na)
-    jac = np.empty((na, na))
+    jac = np.empty((na, na + 1))  # [dF/du | -F] of the Newton step, real
+    jim = np.zeros((na, na + 1))  # its imaginary part for lu_solve: 0
+    du = np.empty((na, 1), dtype=np.complex128)
     ub = np.empty((na, hr.shape[2]))
     for n in range(l, r):
         t = time[n]
@@ -191,12 +194,16 @@ def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, 
                 for a in range(na):
                     gp[a] = ws[o_sig + ip[o_act + a]]
                     jac[a, b] = (1.0 if a == b else 0.0) - (gp[a] - g[a]) / eps
-            if na == 1:
-                uk[0] -= res[0] / jac[0, 0]
-            else:
-                du = np.linalg.solve(jac, -res)
+            for a in range(na):
+                jac[a, na] = -res[a]
+                for b in range(na + 1):
+                    jim[a, b] = 0.0
+            if lu_solve(jac, jim, du):
                 for a in range(na):
-                    uk[a] += du[a]
+                    uk[a] += du[a, 0].real
+            else:  # a singular Jacobian: a fixed-point step instead (maxit bounds the iteration)
+                for a in range(na):
+                    uk[a] = g[a]
         # the last evaluation was at uk (its trial states are in place): commit it
         for a in range(na):
             u[n, a] = g[a]
@@ -219,7 +226,7 @@ def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, 
                     return
 
 
-_EVAL = eval_nodes_inline
+_EVAL = eval_nodes
 _COMMIT = commit_nodes_inline
 _SENSOR = _sensor_value_jit
 _DOT = _dot_tail_jit
