@@ -203,12 +203,13 @@ def _commit_nodes(ip: np.ndarray, ws: np.ndarray) -> None:
         ws[o_xprev + k] = ws[o_sin + k] + ws[o_xin + k]
 
 
-# The evaluation is one compiled function, called by the static loading, from Python and by the
-# compiled march (``solvers.march``). Inlined into the march's two call sites it ran no faster
-# (measured: 398 against 396 ns per step on the softening section) and made the march's first
-# compilation 4x longer (27 against 7 s). The commit, a few lines, is inlined there.
+# Each kernel is compiled as a function (called from Python, by the static loading and by the
+# march's rare Newton steps) and, inlined, into the march's step (``solvers.march``), where a call
+# per evaluation cost about 10 % of the step on the softening section and the missile fin. The
+# Newton steps call it: a second inlined copy doubled the march's first compilation.
 eval_nodes = njit(cache=True, error_model="numpy")(_eval_nodes)
 commit_nodes = njit(cache=True, error_model="numpy")(_commit_nodes)
+eval_nodes_inline = njit(cache=True, error_model="numpy", inline="always")(_eval_nodes)
 commit_nodes_inline = njit(cache=True, error_model="numpy", inline="always")(_commit_nodes)
 
 

@@ -35,7 +35,7 @@ from collections.abc import Callable
 import numpy as np
 from numba import njit
 
-from ..nonlinear.elements import H_ACT, H_K, H_SENS, H_SIG, Program, commit_nodes_inline, eval_nodes
+from ..nonlinear.elements import H_ACT, H_K, H_SENS, H_SIG, Program, commit_nodes_inline, eval_nodes, eval_nodes_inline
 from .dense import lu_solve
 
 LEAF = 1024
@@ -117,10 +117,10 @@ def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, 
     exceeds ``divlim`` times its peak, ``stats[2]`` = the next sample and the march returns.
 
     It is one piece because it is the numba kernel of the march: the inner loop (convolution
-    history, fixed-point iterations and commit of each step, calling the compiled graph
-    evaluation) is compiled as a single nopython function, and the Python fallback re-binds this
-    same code object with other graph kernels (``_python_leaf``), so the two paths cannot drift
-    apart."""
+    history, fixed-point iterations, graph evaluation and commit of each step) is compiled as a
+    single nopython function (the Newton steps' Jacobian calls the evaluation, ``_EVAL_JAC``), and
+    the Python fallback re-binds this same code object with other graph kernels
+    (``_python_leaf``), so the two paths cannot drift apart."""
     ns = yl.shape[1]
     na = h.shape[2]
     K = ip[H_K]
@@ -190,7 +190,7 @@ def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, 
                     for a in range(na):
                         acc += h[0, s, a] * (uk[a] + (eps if a == b else 0.0))
                     ws[o_sens + s] = _SENSOR(acc, xh, n, s, orders[s], dt)
-                _EVAL(0, K, ip, fp, ws, t)
+                _EVAL_JAC(0, K, ip, fp, ws, t)
                 for a in range(na):
                     gp[a] = ws[o_sig + ip[o_act + a]]
                     jac[a, b] = (1.0 if a == b else 0.0) - (gp[a] - g[a]) / eps
@@ -226,7 +226,8 @@ def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, 
                     return
 
 
-_EVAL = eval_nodes
+_EVAL = eval_nodes_inline
+_EVAL_JAC = eval_nodes
 _COMMIT = commit_nodes_inline
 _SENSOR = _sensor_value_jit
 _DOT = _dot_tail_jit
@@ -244,7 +245,7 @@ def _python_leaf(prog: Program) -> Callable[..., None]:
     def commit_fn(ip: np.ndarray, ws: np.ndarray) -> None:
         prog.commit(last_t[0])  # the step's time: every commit follows an evaluation at that time
 
-    return types.FunctionType(_leaf_body.__code__, dict(globals(), _EVAL=eval_fn, _COMMIT=commit_fn,
+    return types.FunctionType(_leaf_body.__code__, dict(globals(), _EVAL=eval_fn, _EVAL_JAC=eval_fn, _COMMIT=commit_fn,
                                                         _SENSOR=_sensor_value, _DOT=_dot_tail_py))
 
 
@@ -436,14 +437,13 @@ class _History:
         """March leaves lo, lo + B, ... (< hi) with the uniformly partitioned history."""
         B, N = self.leaf, self.N
         nb = (min(hi, N) - lo + B - 1) // B
-        G = self._segments(nb) if nb > 1 else None
         Us = np.zeros((max(nb - 1, 0), B + 1, len(self.runs), self.na), dtype=complex)
         for i in range(nb):
             a, b = lo + i * B, min(lo + (i + 1) * B, N)
             if not self._live():
                 return
             if i > 0:  # the history from leaves 0..i-1 of the span: G_i .. G_1 against U_0 .. U_(i-1)
-                S = self._times(G[i - 1::-1], Us[:i], summed=True)
+                S = self._times(self._segments(i)[i - 1::-1], Us[:i], summed=True)
                 C = np.fft.irfft(S, n=2 * B, axis=0)[B:B + b - a]
                 for k, r in enumerate(self.runs):
                     if r.stop < 0:
@@ -467,18 +467,22 @@ class _History:
         """The rfft of h cut or zero-padded to length L (a divide-and-conquer node's kernel)."""
         return _h_spectrum(self.h, L, self.cache)
 
-    def _segments(self, nb: int) -> np.ndarray:
-        """G (nb - 1, B + 1, ns, na): G[d - 1] the spectrum of the kernel segment h[(d-1)B : (d+1)B]
-        (0 beyond the window), d = 1 .. nb - 1 (kept for the span's largest nb)."""
+    def _segments(self, count: int) -> np.ndarray:
+        """G (>= count, B + 1, ns, na): G[d - 1] the spectrum of the kernel segment h[(d-1)B : (d+1)B]
+        (0 beyond the window), d = 1, 2, ... Computed as the march reaches them (a run that stops
+        early needs few), doubling the kept count, and kept for later spans and runs."""
         B = self.leaf
         key = ("segments", B)
         G = self.cache.get(key)
-        if G is None or G.shape[0] < nb - 1:
-            g = np.zeros((nb - 1, 2 * B, self.ns, self.na))
-            for d in range(1, nb):
+        have = 0 if G is None else G.shape[0]
+        if have < count:
+            more = min(max(count, 2 * have), self.span - 1)
+            g = np.zeros((more - have, 2 * B, self.ns, self.na))
+            for d in range(have + 1, more + 1):
                 a, b = (d - 1) * B, min((d + 1) * B, self.N)
                 if a < b:
-                    g[d - 1, :b - a] = self.h[a:b]
-            G = np.fft.rfft(g, axis=1)
+                    g[d - 1 - have, :b - a] = self.h[a:b]
+            new = np.fft.rfft(g, axis=1)
+            G = new if G is None else np.concatenate([G, new])
             self.cache[key] = G
-        return G[:nb - 1]
+        return G
