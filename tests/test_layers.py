@@ -5,7 +5,8 @@ and the command line on top. The layers, lowest first (a module may import its o
 any lower layer, never a higher one nor another package of its own layer):
 
 0. ``errors``: the exception family;
-1. ``fileio`` (atomic HDF5 writes, digests) and ``overrides`` (``--set`` text): small helpers;
+1. ``fileio`` (atomic HDF5 writes, digests), ``overrides`` (``--set`` text) and ``heap`` (the C heap's
+   trim threshold): small helpers;
 2. ``deck``: deck text to typed cards (the card declarations);
 3. ``aero`` (aerodynamic models), ``nonlinear`` (element kinds and the compiled graph kernels) and
    ``importers`` (Nastran, ZAERO and OUTPUT4 files to deck text, on the deck parser);
@@ -32,7 +33,7 @@ import pytest
 
 PKG = Path(__file__).resolve().parent.parent / "dynresp_py"
 LAYERS = {
-    "errors": 0, "fileio": 1, "overrides": 1, "deck": 2, "aero": 3, "nonlinear": 3, "importers": 3,
+    "errors": 0, "fileio": 1, "overrides": 1, "heap": 1, "deck": 2, "aero": 3, "nonlinear": 3, "importers": 3,
     "model": 4, "result": 4,
     "solvers": 5, "io": 6, "": 7, "study": 8, "cli": 9, "__main__": 10,
 }

@@ -33,6 +33,7 @@ from numba import njit
 
 from ..aero.base import q_terms
 from ..errors import DeckError, NumericalCheckError
+from ..heap import keep_heap
 from ..model.model import Model
 from ..nonlinear.elements import apply_preloads, compile_graph, reset_users
 from ..result import Result
@@ -515,6 +516,7 @@ def run_model(model: Model, cache: LinearBlockCache | None = None, check_core: b
     """
     if model.window is None:
         raise DeckError("a run needs a TIMEF card (the time window)", file=model.deck.path)
+    keep_heap()
     t_start = _time.perf_counter()
     w = model.window
     lb = cache.get(model) if cache is not None else solve_linear_block(model)
@@ -531,6 +533,7 @@ def run_models(models: list[Model], cache: LinearBlockCache | None = None,
     the amplitude points of a grid at one airspeed, series that differ only in the nonlinear
     block), marched together (:func:`~dynresp_py.solvers.march.march_batch`). Returns a Result or
     the exception of each run, in order (one run's failure does not stop the others)."""
+    keep_heap()
     out: list[Result | Exception | None] = [None] * len(models)
     todo: list[tuple[int, dict]] = []
     lb, key0 = None, None
