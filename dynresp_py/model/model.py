@@ -219,9 +219,10 @@ def force_samples(deck: Deck, c: Card, t: np.ndarray) -> tuple[np.ndarray, float
     if typ in ("OMCOS", "SINE"):
         if t2 <= 0:
             raise c.error("T2", f"{typ} needs a duration T2 > 0, got {t2:g}")
-        inside = (t >= t1) & (t <= t1 + t2)
-        arg = 2.0 * np.pi * (t - t1) / t2
-        s = np.where(inside, 0.5 * (1.0 - np.cos(arg)) if typ == "OMCOS" else np.sin(arg), 0.0)
+        inside = np.nonzero((t >= t1) & (t <= t1 + t2))[0]  # a pulse: the formula on its samples only
+        arg = 2.0 * np.pi * (t[inside] - t1) / t2
+        s = np.zeros(t.shape)
+        s[inside] = 0.5 * (1.0 - np.cos(arg)) if typ == "OMCOS" else np.sin(arg)
         tend = t1 + t2
     elif typ == "STEP":
         s = (t >= t1).astype(float)

@@ -730,7 +730,7 @@ def _assemble(model: Model, lb: LinearBlock, prog: object, sigs: np.ndarray, sta
     time = w.time
     warnings = list(model.warnings) + list(lb.aero_warnings)
     stop = int(stats.get("stop_index", -1))
-    signals = {name: sigs[:, k].copy() for k, name in enumerate(prog.names)}
+    signals = dict(zip(prog.names, np.array(sigs.T), strict=True))  # one copy: each signal a contiguous row
     outputs = {f"{gid}_{c}": xi @ model.structure.phi[(gid, c)] for gid, c in model.outgrids}
     outputs.update({name: xi @ coef for name, coef in model.loads})  # LOADOUT
     switch_times = g.switch_times

@@ -33,6 +33,7 @@ import types
 from collections.abc import Callable
 
 import numpy as np
+import scipy.fft as sfft
 from numba import njit
 
 from ..nonlinear.elements import H_ACT, H_K, H_SENS, H_SIG, Program, commit_nodes_inline, eval_nodes, eval_nodes_inline
@@ -286,7 +287,7 @@ def _h_spectrum(h: np.ndarray, L: int, cache: dict[int, np.ndarray]) -> np.ndarr
         hl = np.zeros((L, ns, na))
         m = min(L, N)
         hl[:m] = h[:m]
-        cache[L] = np.fft.rfft(hl, axis=0)
+        cache[L] = sfft.rfft(hl, axis=0)
     return cache[L]
 
 def _leaf_function(prog: Program, arrays: tuple, settings: tuple) -> Callable[[int, int], None]:
@@ -379,6 +380,13 @@ def march_batch(yls: list[np.ndarray], h: np.ndarray, progs: list[Program], time
     return [r.result() for r in runs]
 
 
+def _inputs(runs: list[_BatchRun], a: int, b: int) -> np.ndarray:
+    """The runs' inputs u[a:b] side by side (b - a, R, na) (a view for one run)."""
+    if len(runs) == 1:
+        return runs[0].u[a:b, None, :]
+    return np.stack([r.u[a:b] for r in runs], axis=1)
+
+
 SPAN = 16
 """The most leaves in one uniformly partitioned span of the history convolution (:class:`_History`)."""
 SPAN_BYTES = 64 * 2**20
@@ -426,8 +434,8 @@ class _History:
         live = self._live()
         if mid < self.N and live:
             L = hi - lo
-            U = np.fft.rfft(np.stack([r.u[lo:mid] for r in live], axis=1), n=L, axis=0)  # (f, R, na)
-            C = np.fft.irfft(self._times(self._spectrum(L), U), n=L, axis=0)
+            U = sfft.rfft(_inputs(live, lo, mid), n=L, axis=0)  # (f, R, na)
+            C = sfft.irfft(self._times(self._spectrum(L), U), n=L, axis=0)
             end = min(hi, self.N)
             for k, r in enumerate(live):
                 r.hist[mid:end] += C[mid - lo:end - lo, k]
@@ -437,14 +445,15 @@ class _History:
         """March leaves lo, lo + B, ... (< hi) with the uniformly partitioned history."""
         B, N = self.leaf, self.N
         nb = (min(hi, N) - lo + B - 1) // B
+        G = self._segments(nb - 1)
         Us = np.zeros((max(nb - 1, 0), B + 1, len(self.runs), self.na), dtype=complex)
         for i in range(nb):
             a, b = lo + i * B, min(lo + (i + 1) * B, N)
             if not self._live():
                 return
             if i > 0:  # the history from leaves 0..i-1 of the span: G_i .. G_1 against U_0 .. U_(i-1)
-                S = self._times(self._segments(i)[i - 1::-1], Us[:i], summed=True)
-                C = np.fft.irfft(S, n=2 * B, axis=0)[B:B + b - a]
+                S = self._times(G[i - 1::-1], Us[:i], summed=True)
+                C = sfft.irfft(S, n=2 * B, axis=0)[B:B + b - a]
                 for k, r in enumerate(self.runs):
                     if r.stop < 0:
                         r.hist[a:b] += C[:, k]
@@ -453,7 +462,7 @@ class _History:
             if self.on_leaf is not None:
                 self.on_leaf(b - a)
             if i < nb - 1:
-                Us[i] = np.fft.rfft(np.stack([r.u[a:b] for r in self.runs], axis=1), n=2 * B, axis=0)
+                Us[i] = sfft.rfft(_inputs(self.runs, a, b), n=2 * B, axis=0)
 
     def _times(self, H: np.ndarray, U: np.ndarray, summed: bool = False) -> np.ndarray:
         """The kernel spectra H (..., f, ns, na) times the input spectra U (..., f, R, na), summed over
@@ -469,20 +478,20 @@ class _History:
 
     def _segments(self, count: int) -> np.ndarray:
         """G (>= count, B + 1, ns, na): G[d - 1] the spectrum of the kernel segment h[(d-1)B : (d+1)B]
-        (0 beyond the window), d = 1, 2, ... Computed as the march reaches them (a run that stops
-        early needs few), doubling the kept count, and kept for later spans and runs."""
+        (0 beyond the window), d = 1, 2, ... (one transform for a span's leaves, kept for later
+        spans and runs)."""
         B = self.leaf
         key = ("segments", B)
         G = self.cache.get(key)
         have = 0 if G is None else G.shape[0]
         if have < count:
-            more = min(max(count, 2 * have), self.span - 1)
+            more = count
             g = np.zeros((more - have, 2 * B, self.ns, self.na))
             for d in range(have + 1, more + 1):
                 a, b = (d - 1) * B, min((d + 1) * B, self.N)
                 if a < b:
                     g[d - 1 - have, :b - a] = self.h[a:b]
-            new = np.fft.rfft(g, axis=1)
+            new = sfft.rfft(g, axis=1)
             G = new if G is None else np.concatenate([G, new])
             self.cache[key] = G
         return G
