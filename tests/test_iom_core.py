@@ -152,51 +152,54 @@ def _brute_force_linear(yl: np.ndarray, h: np.ndarray, c: np.ndarray) -> np.ndar
     return u
 
 
+C2 = np.array([[-300.0, 120.0], [80.0, -250.0]])
+"""The gains of the two-channel loop: u = C2 s."""
+
+
+def _two_channel(tmp_path: Path, N: int, seed: int, gain: float) -> tuple:
+    """The two-channel loop's program and times, a random decaying h (N, 2, 2) whose history part has
+    the loop gain ``gain`` (|C2|_inf sum |h[m >= 1]|), and the generator."""
+    deck = tmp_path / "two.dat"
+    deck.write_text(TWO_BY_TWO.format(twf=N * 0.002, c=C2))
+    model = dr.build_model(deck)
+    rng = np.random.default_rng(seed)
+    t = model.window.time
+    h = rng.normal(size=(N, 2, 2)) * np.exp(-0.5 * t)[:, None, None]
+    h *= gain / (np.abs(C2).sum(axis=1).max() * np.abs(h[1:]).sum(axis=0).max())
+    return model, t, h, rng
+
+
+def _assert_brute_force(u: np.ndarray, yl: np.ndarray, h: np.ndarray, stats: dict) -> None:
+    """u equals the O(N^2) sum to rounding plus the step iteration's tolerance (as in
+    :func:`test_bounded_march_equals_brute_force`)."""
+    ub = _brute_force_linear(yl, h, C2)
+    peak = np.abs(ub).max()
+    assert stats["unconverged_steps"] == 0
+    np.testing.assert_allclose(u, ub, rtol=0, atol=u.shape[0] * 2.2e-16 * peak + 2.0 * 1e-11 * (1.0 + peak))
+
+
 @pytest.mark.parametrize("leaf", [M.LEAF, 64])
 def test_two_channel_batch_equals_brute_force(tmp_path: Path, leaf: int) -> None:
     """Two sensors and two actuators, two runs marched as one batch: each equals the O(N^2) sum. With
     ``leaf`` 64 the window holds 47 leaves, so the history goes through the divide-and-conquer nodes
     above the uniformly partitioned spans as well as through the spans (the channel-coupled products
-    of both); tolerance as in :func:`test_bounded_march_equals_brute_force`."""
-    N = 3000
-    c = np.array([[-300.0, 120.0], [80.0, -250.0]])
-    deck = tmp_path / "two.dat"
-    deck.write_text(TWO_BY_TWO.format(twf=N * 0.002, c=c))
-    model = dr.build_model(deck)
-    rng = np.random.default_rng(11)
-    t = model.window.time
-    h = rng.normal(size=(N, 2, 2)) * np.exp(-0.5 * t)[:, None, None]
-    h *= 0.5 / (np.abs(c).sum(axis=1).max() * np.abs(h).sum(axis=0).max())  # a contraction (gain 0.5)
-    yls = [rng.normal(size=(N, 2)) for _ in range(2)]
-    progs = [compile_graph(model.graph) for _ in yls]
-    out = M.march_batch(yls, h, progs, t, leaf=leaf)
+    of both). The loop gain 0.5 makes the step a contraction."""
+    model, t, h, rng = _two_channel(tmp_path, 3000, 11, 0.5)
+    yls = [rng.normal(size=(3000, 2)) for _ in range(2)]
+    out = M.march_batch(yls, h, [compile_graph(model.graph) for _ in yls], t, leaf=leaf)
     for yl, (u, _, stats) in zip(yls, out, strict=True):
-        ub = _brute_force_linear(yl, h, c)
-        peak = np.abs(ub).max()
-        assert stats["unconverged_steps"] == 0
-        np.testing.assert_allclose(u, ub, rtol=0, atol=N * 2.2e-16 * peak + 2.0 * 1e-11 * (1.0 + peak))
+        _assert_brute_force(u, yl, h, stats)
 
 
 def test_two_channel_stiff_direct_term_equals_brute_force(tmp_path: Path) -> None:
     """A direct term that makes the step's fixed point diverge (c h[0] has a spectral radius of 3):
     the step switches to Newton with the two-by-two Jacobian (``dense.lu_solve``) and the march
-    still equals the O(N^2) sum; tolerance as above."""
-    N = 1500
-    c = np.array([[-300.0, 120.0], [80.0, -250.0]])
-    deck = tmp_path / "two.dat"
-    deck.write_text(TWO_BY_TWO.format(twf=N * 0.002, c=c))
-    model = dr.build_model(deck)
-    rng = np.random.default_rng(5)
-    t = model.window.time
-    h = rng.normal(size=(N, 2, 2)) * np.exp(-0.5 * t)[:, None, None]
-    h *= 0.2 / (np.abs(c).sum(axis=1).max() * np.abs(h[1:]).sum(axis=0).max())
-    h[0] = np.linalg.solve(c, -3.0 * np.eye(2))  # c h[0] = -3 I: the fixed point would diverge
-    yl = rng.normal(size=(N, 2))
+    still equals the O(N^2) sum."""
+    model, t, h, rng = _two_channel(tmp_path, 1500, 5, 0.2)
+    h[0] = np.linalg.solve(C2, -3.0 * np.eye(2))  # C2 h[0] = -3 I: the fixed point would diverge
+    yl = rng.normal(size=(1500, 2))
     u, _, stats = M.march(yl, h, compile_graph(model.graph), t, leaf=64)
-    ub = _brute_force_linear(yl, h, c)
-    peak = np.abs(ub).max()
-    assert stats["unconverged_steps"] == 0
-    np.testing.assert_allclose(u, ub, rtol=0, atol=N * 2.2e-16 * peak + 2.0 * 1e-11 * (1.0 + peak))
+    _assert_brute_force(u, yl, h, stats)
 
 
 def _userfun_deck(tmp_path: Path, element: str) -> Path:
