@@ -485,9 +485,8 @@ class _History:
         G = self.cache.get(key)
         have = 0 if G is None else G.shape[0]
         if have < count:
-            more = count
-            g = np.zeros((more - have, 2 * B, self.ns, self.na))
-            for d in range(have + 1, more + 1):
+            g = np.zeros((count - have, 2 * B, self.ns, self.na))
+            for d in range(have + 1, count + 1):
                 a, b = (d - 1) * B, min((d + 1) * B, self.N)
                 if a < b:
                     g[d - 1 - have, :b - a] = self.h[a:b]
