@@ -553,13 +553,9 @@ def run_models(models: list[Model], cache: LinearBlockCache | None = None,
                 continue
             core = _checked_core(model, lb, check_core)
             ext, yl_w, yl = _external_response(model, lb)
-            prog, time = compile_graph(model.graph), model.window.time
-            reset_users(prog)
-            apply_preloads(prog, model.graph, model.window.t0)
-            t_force = max((f.t_end for f in model.forces), default=time[0])
-            todo.append((i, dict(core=core, ext=ext, yl_w=yl_w, yl=yl, prog=prog, t0=t0,
-                                 divlim=_divergence_limit(model),
-                                 forced_end=int(np.searchsorted(time, t_force, side="right")))))
+            prog, divlim, forced_end = _loop_program(model)
+            todo.append((i, dict(core=core, ext=ext, yl_w=yl_w, yl=yl, prog=prog, t0=t0, divlim=divlim,
+                                 forced_end=forced_end)))
         except Exception as e:  # noqa: BLE001 - recorded for this run, the others go on
             out[i] = e
     if todo:
@@ -649,18 +645,26 @@ def _external_response(model: Model, lb: LinearBlock) -> tuple[External, np.ndar
     return ext, yl_w, yl
 
 
+def _loop_program(model: Model) -> tuple[object, float | None, int]:
+    """The nonlinear block of a run, ready to march: its compiled program (user elements reset, the
+    PRELOAD static state applied), the early-stop limit (TIMEF DIVLIM) and the forced part's length
+    in samples (up to the end of the last DFORCE)."""
+    g, w = model.graph, model.window
+    time = w.time
+    prog = compile_graph(g)
+    reset_users(prog)
+    apply_preloads(prog, g, w.t0)
+    t_force = max((f.t_end for f in model.forces), default=time[0])
+    return prog, _divergence_limit(model), int(np.searchsorted(time, t_force, side="right"))
+
+
 def _march_model(model: Model, lb: LinearBlock, yl: np.ndarray) -> tuple:
     """Step 4: the nonlinear block compiled and marched with the linear block's impulse responses.
     Returns the program, the actuator inputs u (N, na), every signal (N, S), the march statistics
     and the early-stop limit (TIMEF DIVLIM)."""
     g, w = model.graph, model.window
     time = w.time
-    prog = compile_graph(g)
-    reset_users(prog)
-    apply_preloads(prog, g, w.t0)
-    divlim = _divergence_limit(model)
-    t_force = max((f.t_end for f in model.forces), default=time[0])
-    forced_end = int(np.searchsorted(time, t_force, side="right"))
+    prog, divlim, forced_end = _loop_program(model)
     if g.actuators:
         u, sigs, stats = march(yl, lb.h, prog, time, orders=lb.orders, divlim=divlim, forced_end=forced_end,
                                spectra=lb.spectra, progress=_progress_wanted(w.n))
