@@ -189,14 +189,18 @@ def _solve_stack(omega: np.ndarray, GM: np.ndarray, GC: np.ndarray, GK: np.ndarr
     (the aerodynamic terms of :func:`dynresp_py.aero.base.q_terms`; coef has 0 columns without
     aerodynamics), B = Bre + i Bim (``Bim`` with 0 matrices when B is real, as for strips), one
     small matrix at a time (no (nf, n, n) temporaries): :func:`_fill_matrix`, :func:`.dense.lu_solve`.
-    Returns the index of the first exactly singular A, or -1."""
-    n = GM.shape[0]
-    Ar = np.empty((n, n + rhs.shape[1]))
-    Ai = np.empty((n, n + rhs.shape[1]))
+    Returns the index of the first A that is exactly singular or whose solution is not finite, or -1."""
+    n, m = rhs.shape
+    Ar = np.empty((n, n + m))
+    Ai = np.empty((n, n + m))
     for f in range(omega.size):
         _fill_matrix(omega[f], f, GM, GC, GK, coef, idx, Bre, Bim, q, rhs, Ar, Ai)
         if not lu_solve(Ar, Ai, X[f]):
             return f
+        for i in range(n):
+            for j in range(m):
+                if not (np.isfinite(X[f, i, j].real) and np.isfinite(X[f, i, j].imag)):
+                    return f
     return -1
 
 
@@ -249,8 +253,6 @@ class _Solver:
             out = X[i0:i0 + sel.size]  # a contiguous view: the kernel writes there
             bad = _solve_stack(om, self.GM, self.GC, self.GK, np.ascontiguousarray(c, dtype=complex),
                                np.ascontiguousarray(ti, dtype=np.int64), Bre, Bim, self.q, self.rhs, out)
-            if bad < 0 and not np.all(np.isfinite(out)):
-                bad = int(np.nonzero(~np.all(np.isfinite(out.reshape(sel.size, -1)), axis=1))[0][0])
             if bad >= 0:
                 raise NumericalCheckError(
                     f"the linear block A(i omega) is singular at {om[bad] / (2 * np.pi):.4g} Hz"
@@ -318,6 +320,24 @@ kept (the runs of a study share the block); larger ones are interpolated on each
 modes at a time."""
 
 
+@njit(cache=True, error_model="numpy")
+def _project_rows(rows: np.ndarray, V: np.ndarray, c0: int, c1: int) -> np.ndarray:  # pragma: no cover (compiled)
+    """``out[f, i, c] = sum_j rows[i, j] V[f, j, c0 + c]`` (nf, r, c1 - c0) for real rows (r, n) and
+    complex V (nf, n, m), skipping the rows' zeros (a sensor row holds a few modes' shapes). A loop:
+    numpy's einsum and matmul take a slow path for a stack of tiny complex products."""
+    nf, n = V.shape[0], V.shape[1]
+    r = rows.shape[0]
+    out = np.zeros((nf, r, c1 - c0), dtype=np.complex128)
+    for f in range(nf):  # one frequency's (n, m) block at a time: V is read once
+        for i in range(r):
+            for j in range(n):
+                w = rows[i, j]
+                if w != 0.0:
+                    for c in range(c1 - c0):
+                        out[f, i, c] += w * V[f, j, c0 + c]
+    return out
+
+
 class FrequencyResponses:
     """``X = A(i omega)^-1 rhs`` (nf, n, m) on the FFT grid, held at the exactly solved frequencies
     (``known``, sorted, and ``values`` (nk, n, m)): elsewhere X is the polynomial through the
@@ -373,7 +393,8 @@ class FrequencyResponses:
     def project(self, rows: np.ndarray, cols: slice) -> np.ndarray:
         """``rows @ X[:, :, cols]`` at every frequency (nf, r, ncols) for real rows (r, n): projected at
         the solved frequencies, then interpolated (the interpolation is linear: the same to roundoff)."""
-        return self.expand(np.einsum("rn,knc->krc", rows, self.values[:, :, cols]))
+        P = _project_rows(rows, self.values, cols.start, cols.stop)
+        return P if self.known.size == self.nf else self.expand(P)
 
 
 def frequency_responses(model: Model, omega: np.ndarray, rhs: np.ndarray, tol: float = FRF_TOL,
@@ -449,17 +470,19 @@ def solve_linear_block(model: Model, exact_all: bool = False) -> LinearBlock:
     frf = solve_responses(model, omega, rhs, stride=1 if exact_all else COARSE_STRIDE)
     aero = model.aero if (model.aero is not None and model.q > 0.0) else None
     kmax = float(omega[-1] * model.refc / (2.0 * model.velocity)) if aero is not None else 0.0
-    cr = np.ascontiguousarray(crows.real, dtype=float)
-    ylu_disp = frf.project(cr, slice(0, na))
-    yld = frf.project(cr, slice(na, na + nd))
+    # the sensors' rows and, for the collocated responses (each actuator and force direction seen at
+    # its own DOF: a mode that the run excites shows in them, so their anticausal part reveals any
+    # unstable mode that matters), the right-hand sides' own columns: one projection
+    ns, m = crows.shape[0], na + nd
+    rows = np.concatenate([crows.real, rhs.real.T], axis=0)
+    P = frf.project(np.ascontiguousarray(rows, dtype=float), slice(0, m))  # (nf, ns + m, m)
+    ylu_disp, yld = P[:, :ns, :na], P[:, :ns, na:]
     ylu = ylu_disp * derivative_factors(omega, orders)[:, :, None]
     # the march works on displacements (a VELO / ACCE sensor is differentiated inside the step)
-    h = sfft.irfft(ylu_disp, n=N, axis=0) if na else np.zeros((N, len(orders), 0))
-    # collocated responses (each actuator and force direction seen at its own DOF): a mode that the
-    # run excites shows in them, so their anticausal part reveals any unstable mode that matters
-    cols = np.concatenate([bcols, dcols], axis=1).real
-    coll = [frf.project(cols[:, j][None, :], slice(j, j + 1))[:, 0, 0] for j in range(na + nd)]
-    h_coll = sfft.irfft(np.array(coll).T, n=N, axis=0) if coll else np.zeros((N, 0))
+    both = np.concatenate([ylu_disp.reshape(omega.size, ns * na), P[:, ns + np.arange(m), np.arange(m)]], axis=1)
+    ht = sfft.irfft(both, n=N, axis=0)
+    h = np.ascontiguousarray(ht[:, :ns * na]).reshape(N, ns, na)
+    h_coll = np.ascontiguousarray(ht[:, ns * na:])
     warns: list[str] = []
     if aero is not None:
         from ..aero.base import aero_warnings
