@@ -470,17 +470,16 @@ def solve_linear_block(model: Model, exact_all: bool = False) -> LinearBlock:
     frf = solve_responses(model, omega, rhs, stride=1 if exact_all else COARSE_STRIDE)
     aero = model.aero if (model.aero is not None and model.q > 0.0) else None
     kmax = float(omega[-1] * model.refc / (2.0 * model.velocity)) if aero is not None else 0.0
-    # the sensors' rows and, for the collocated responses (each actuator and force direction seen at
-    # its own DOF: a mode that the run excites shows in them, so their anticausal part reveals any
-    # unstable mode that matters), the right-hand sides' own columns: one projection
     ns, m = crows.shape[0], na + nd
-    rows = np.concatenate([crows.real, rhs.real.T], axis=0)
-    P = frf.project(np.ascontiguousarray(rows, dtype=float), slice(0, m))  # (nf, ns + m, m)
-    ylu_disp, yld = P[:, :ns, :na], P[:, :ns, na:]
+    P = frf.project(np.ascontiguousarray(crows.real, dtype=float), slice(0, m))  # (nf, ns, m)
+    ylu_disp, yld = P[:, :, :na], P[:, :, na:]
     ylu = ylu_disp * derivative_factors(omega, orders)[:, :, None]
+    # collocated responses (each actuator and force direction seen at its own DOF): a mode that the
+    # run excites shows in them, so their anticausal part reveals any unstable mode that matters
+    cols = np.ascontiguousarray(rhs.real.T, dtype=float)
+    coll = [frf.project(cols[j:j + 1], slice(j, j + 1))[:, 0, 0] for j in range(m)]
     # the march works on displacements (a VELO / ACCE sensor is differentiated inside the step)
-    both = np.concatenate([ylu_disp.reshape(omega.size, ns * na), P[:, ns + np.arange(m), np.arange(m)]], axis=1)
-    ht = sfft.irfft(both, n=N, axis=0)
+    ht = sfft.irfft(np.column_stack([ylu_disp.reshape(omega.size, ns * na)] + coll), n=N, axis=0)
     h = np.ascontiguousarray(ht[:, :ns * na]).reshape(N, ns, na)
     h_coll = np.ascontiguousarray(ht[:, ns * na:])
     warns: list[str] = []
