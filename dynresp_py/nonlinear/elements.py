@@ -263,6 +263,26 @@ class Program:
         # the user objects' commit methods, looked up once (a commit runs at every accepted step)
         self._user_commits = [(k, users[k].commit) for k in self._user_order if hasattr(users[k], "commit")]
 
+    def off_time(self) -> float:
+        """The time (s) from which every actuator's input is exactly 0 whatever the sensors read: a
+        SWITCH is off from its TOFF, a GAIN or SUM once all its inputs are; any other node never
+        (a nonlinear element, a SIGNAL or a TFUNC may give an output from a zero input). ``inf``
+        when some actuator stays on, or with no actuator. From then on the loop is open and the
+        response linear (the march's tail, :mod:`dynresp_py.solvers.march`)."""
+        ip, K = self.ip, len(self.names)
+        off = np.full(K, np.inf)
+        for k in range(K):
+            row = ip[H_NODES] + NODE_W * k
+            op = ip[row + N_OP]
+            if op == OP_SWITCH:
+                off[k] = self.fp[ip[row + N_R0]]
+            elif op == OP_GAIN or op == OP_SUM:
+                src = ip[ip[H_INIDX] + ip[row + N_IN0]:ip[H_INIDX] + ip[row + N_IN1]]
+                if src.size and src.max() < k:  # inputs evaluated before k (the program's order)
+                    off[k] = off[src].max()
+        acts = ip[ip[H_ACT]:ip[H_ACT] + ip[H_NA]]
+        return float(off[acts].max()) if acts.size else np.inf
+
     @property
     def has_user(self) -> bool:
         """True when the graph holds a USERFUN node (the march then runs its leaves in Python)."""

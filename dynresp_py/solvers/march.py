@@ -24,6 +24,13 @@ marched directly in a compiled kernel, where the history from the leaf's own ear
 one contiguous (vectorized) dot product per step with h reversed. The cost grows as
 N log^2 N (the FFT nodes) plus N ``leaf`` / 2 multiply-adds (the leaves).
 
+Once every actuator's input is off for good (a SWITCH past its TOFF, ``Program.off_time``: the
+end of the simulation zone), the loop is open and the rest of the window is the linear response:
+its history is one FFT convolution of the inputs before, and each remaining step is one
+evaluation of the graph (the signals and element states it records), without iterations
+(:func:`_tail`). The full march gives the same there: its last evaluation of each such step is
+at u = 0.
+
 Layer 5 (tests/test_layers.py): imported within ``solvers`` and by io and the layers above.
 """
 
@@ -36,7 +43,17 @@ import numpy as np
 import scipy.fft as sfft
 from numba import njit
 
-from ..nonlinear.elements import H_ACT, H_K, H_SENS, H_SIG, Program, commit_nodes_inline, eval_nodes, eval_nodes_inline
+from ..nonlinear.elements import (
+    H_ACT,
+    H_K,
+    H_SENS,
+    H_SIG,
+    Program,
+    commit_nodes,
+    commit_nodes_inline,
+    eval_nodes,
+    eval_nodes_inline,
+)
 from .dense import lu_solve
 
 LEAF = 1024
@@ -235,6 +252,43 @@ _DOT = _dot_tail_jit
 _leaf = njit(cache=True, error_model="numpy")(_leaf_body)
 
 
+@njit(cache=True, error_model="numpy")
+def _tail(n0: int, base: np.ndarray, u: np.ndarray, sigs: np.ndarray, time: np.ndarray, ip: np.ndarray,
+          fp: np.ndarray, ws: np.ndarray, stats: np.ndarray, orders: np.ndarray, xh: np.ndarray, dt: float,
+          peak: np.ndarray, divlim: float, fe: int) -> None:  # pragma: no cover (compiled)
+    """Steps n0 .. n0 + len(base) - 1 once every actuator's input is off (``Program.off_time``):
+    the sensors' displacements are ``base`` (the forced response plus the whole history, the
+    loop being open), so each step is one evaluation of the graph at them, committed, without
+    iterations or convolution: the signals, the element states and the early stop as
+    :func:`_leaf_body` gives them there (its last evaluation is at u = 0)."""
+    ns = base.shape[1]
+    na = u.shape[1]
+    K = ip[H_K]
+    o_act, o_sig, o_sens = ip[H_ACT], ip[H_SIG], ip[H_SENS]
+    for i in range(base.shape[0]):
+        n = n0 + i
+        for s in range(ns):
+            x = base[i, s]
+            xh[n, s] = x
+            ws[o_sens + s] = _sensor_value_jit(x, xh, n, s, orders[s], dt)
+        eval_nodes(0, K, ip, fp, ws, time[n])
+        for a in range(na):
+            u[n, a] = ws[o_sig + ip[o_act + a]]
+        for k in range(K):
+            sigs[n, k] = ws[o_sig + k]
+        commit_nodes(ip, ws)
+        if divlim > 0.0 and fe > 0:
+            if n < fe:
+                for s in range(ns):
+                    peak[s] = max(peak[s], abs(xh[n, s]))
+            else:
+                for s in range(ns):
+                    if peak[s] > 0.0 and abs(xh[n, s]) > divlim * peak[s]:
+                        stats[2] = n + 1
+                if stats[2] >= 0:
+                    return
+
+
 def _python_leaf(prog: Program) -> Callable[..., None]:
     """The same leaf, run by Python with the graph evaluated through the Program (USERFUN-aware)."""
     last_t = [0.0]
@@ -336,13 +390,21 @@ class _BatchRun:
         self.stats = np.array([0, 0, -1], dtype=np.int64)
         self.stop = -1
         dt = float(time[1] - time[0]) if N > 1 else 1.0
+        early = _early_stop(divlim, forced_end, ns)
         self.kern = _leaf_function(prog, (yl, self.hist, h, self.u, self.sigs, time),
-                                   (tol, maxit, self.stats, orders, self.xh, dt, hr)
-                                   + _early_stop(divlim, forced_end, ns))
+                                   (tol, maxit, self.stats, orders, self.xh, dt, hr) + early)
+        self._tail_args = (self.u, self.sigs, time, prog.ip, prog.fp, prog.ws, self.stats, orders, self.xh, dt) + early
+        # the first step from which every actuator's input is off (the loop open): marched by _tail
+        self.off = N if prog.has_user else int(np.searchsorted(time[:N], prog.off_time(), side="left"))
 
     def leaf(self, lo: int, hi: int) -> None:
         """March steps lo..hi-1 (to the early stop, as in :func:`march`)."""
         self.kern(lo, hi)
+        self.stop = int(self.stats[2])
+
+    def tail(self, lo: int, hist: np.ndarray) -> None:
+        """Steps lo.. (lo >= ``off``) with ``hist`` (N - lo, ns) their whole history sum: :func:`_tail`."""
+        _tail(lo, np.ascontiguousarray(self.yl[lo:] + hist), *self._tail_args)
         self.stop = int(self.stats[2])
 
     def result(self) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
@@ -410,21 +472,34 @@ class _History:
                  on_leaf: Callable[[int], object] | None) -> None:
         self.h, self.leaf, self.runs, self.cache, self.on_leaf = h, leaf, runs, cache, on_leaf
         self.N, self.ns, self.na = h.shape
+        self.end = max(r.off for r in runs)  # the convolution's march ends there; the tail follows
         per_leaf = 16 * (leaf + 1) * self.na * (len(runs) + self.ns)
         self.span = max(1, min(SPAN, SPAN_BYTES // per_leaf))
 
     def solve(self) -> None:
-        """March every run over the window."""
+        """March every run over the window: to the last run's ``off`` step, then the open loop's
+        tail, whose history from the inputs before it is one FFT convolution."""
         top = self.leaf
-        while top < self.N:
+        while top < self.end:
             top *= 2
-        self._node(0, top)
+        if self.end > 0:
+            self._node(0, top)
+        live = self._live()
+        if self.end >= self.N or not live:
+            return
+        L = sfft.next_fast_len(self.N, real=True)  # lags up to N - 1: no wrap-round
+        U = sfft.rfft(_inputs(live, 0, self.end), n=L, axis=0)
+        C = sfft.irfft(self._times(self._spectrum(L), U), n=L, axis=0)[self.end:self.N]
+        for k, r in enumerate(live):
+            r.tail(self.end, C[:, k])
+        if self.on_leaf is not None:
+            self.on_leaf(self.N - self.end)
 
     def _live(self) -> list[_BatchRun]:
         return [r for r in self.runs if r.stop < 0]
 
     def _node(self, lo: int, hi: int) -> None:
-        if lo >= self.N or not self._live():
+        if lo >= self.end or not self._live():
             return
         if hi - lo <= self.span * self.leaf:
             self._span(lo, hi)
@@ -432,18 +507,18 @@ class _History:
         mid = (lo + hi) // 2
         self._node(lo, mid)
         live = self._live()
-        if mid < self.N and live:
+        if mid < self.end and live:
             L = hi - lo
             U = sfft.rfft(_inputs(live, lo, mid), n=L, axis=0)  # (f, R, na)
             C = sfft.irfft(self._times(self._spectrum(L), U), n=L, axis=0)
-            end = min(hi, self.N)
+            end = min(hi, self.end)
             for k, r in enumerate(live):
                 r.hist[mid:end] += C[mid - lo:end - lo, k]
         self._node(mid, hi)
 
     def _span(self, lo: int, hi: int) -> None:
         """March leaves lo, lo + B, ... (< hi) with the uniformly partitioned history."""
-        B, N = self.leaf, self.N
+        B, N = self.leaf, self.end
         nb = (min(hi, N) - lo + B - 1) // B
         G = self._segments(nb - 1)
         Us = np.zeros((max(nb - 1, 0), B + 1, len(self.runs), self.na), dtype=complex)

@@ -1,0 +1,131 @@
+"""The march's open-loop tail: once every actuator's input is off (a SWITCH past its TOFF), the steps
+are one graph evaluation each at the forced response plus the whole history (one FFT convolution),
+without iterations. Checked against the same march with the tail turned off (every step iterated
+and convolved in the leaves) and, through tests/test_iom_core.py, against the O(N^2) sum."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import dynresp_py as dr
+from dynresp_py.nonlinear.elements import Program, compile_graph
+from dynresp_py.solvers import march as M
+
+BASE = """MODE,1,0.0,2.0,0.0
+PHI,1,1,1.0
+TIMEF,1,0.0,4.0,0.002
+DFORCE,1,1,1,10.0,OMCOS,0.1,0.2
+SENSOR,X,1,1
+"""
+
+
+@pytest.mark.parametrize("graph,off", [
+    ("SWITCH,SW,X,1.5\nACTUATOR,1,1,1,SW", 1.5),
+    ("SWITCH,SW,X,1.5\nGAIN,G,SW,3.0\nACTUATOR,1,1,1,G", 1.5),
+    ("SWITCH,S1,X,1.5\nSWITCH,S2,X,2.5\nSUM,U,S1,1.0,S2,-2.0\nACTUATOR,1,1,1,U", 2.5),
+    ("SWITCH,S1,X,1.5\nSWITCH,S2,X,2.5\nACTUATOR,1,1,1,S1\nACTUATOR,2,1,1,S2", 2.5),
+    ("SWITCH,SW,X,1.5\nSUM,U,SW,1.0,X,1.0\nACTUATOR,1,1,1,U", np.inf),  # X stays in the loop
+    ("SWITCH,SW,X,1.5\nFREEPLAY,FP,SW,400.0,0.004\nACTUATOR,1,1,1,FP", np.inf),  # not known to be 0 at 0
+    ("GAIN,G,X,-3.0\nACTUATOR,1,1,1,G", np.inf),
+])
+def test_off_time_of_a_program(tmp_path: Path, graph: str, off: float) -> None:
+    """The time from which every actuator's input is 0 whatever the sensors read."""
+    p = tmp_path / "g.dat"
+    p.write_text(BASE + graph + "\n")
+    assert compile_graph(dr.build_model(p).graph).off_time() == off
+
+
+LOOP = Path(__file__).parent / "decks_iom" / "osc.dat"
+
+
+def _loop_model(tmp_path: Path, toff: float) -> object:
+    """The oscillator loop with a SLIDER (a state that goes on moving after the SWITCH) and a VELO
+    sensor (its BDF2 derivative reads the marched displacement history) in the graph."""
+    txt = LOOP.read_text().replace("SUM,LOOPF,CANCEL,1.0,SPRING,1.0",
+                                   "SENSOR,XD,1,1,VELO\nGAIN,DAMP,XD,-2.0\nSLIDER,HYS,X,300.0,0.5\n"
+                                   "SUM,LOOPF,CANCEL,1.0,SPRING,1.0,HYS,-1.0,DAMP,1.0")
+    p = tmp_path / f"loop{toff:g}.dat"
+    p.write_text(txt)
+    return dr.build_model(p, {"TIMEF.1.TWF": 6.0, "SWITCH.SW.TOFF": toff})
+
+
+def _inputs(model: object, seed: int, grow: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A random decaying kernel h (N, 2, 1) whose loop is a contraction, and a random forced response
+    (N, 2) that grows as exp(grow t) after t = 4.5 s (an early stop in the tail)."""
+    t = model.window.time
+    rng = np.random.default_rng(seed)
+    h = rng.normal(size=(t.size, 2, 1)) * np.exp(-0.5 * t)[:, None, None]
+    h *= 0.3 / (2000.0 * np.abs(h).sum())
+    yl = rng.normal(size=(t.size, 2)) * 1e-3 * np.exp(grow * np.clip(t - 4.5, 0.0, None))[:, None]
+    return t, h, yl
+
+
+def _no_tail(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(Program, "off_time", lambda self: np.inf)
+
+
+def _counted_tail(monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    calls: list[int] = []
+    tail = M._tail
+
+    def counted(n0: int, base: np.ndarray, *rest: object) -> None:
+        calls.append(base.shape[0])
+        tail(n0, base, *rest)
+
+    monkeypatch.setattr(M, "_tail", counted)
+    return calls
+
+
+def _assert_same(a: tuple, b: tuple, n: int) -> None:
+    """Two marches of the same loop: equal to the rounding of their history sums (summed in another
+    order: O(N eps) of each signal's peak)."""
+    (ua, sa, sta), (ub, sb, stb) = a, b
+    assert sta["stop_index"] == stb["stop_index"] and sta["unconverged_steps"] == stb["unconverged_steps"] == 0
+    for x, y in ((ua, ub), (sa, sb)):
+        scale = np.abs(y).max(axis=0) + 1e-300
+        assert (np.abs(x - y).max(axis=0) / scale).max() < n * 2.2e-16
+
+
+@pytest.mark.parametrize("leaf", [M.LEAF, 64])
+def test_tail_equals_the_full_march(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, leaf: int) -> None:
+    model = _loop_model(tmp_path, 4.0)
+    t, h, yl = _inputs(model, 3)
+    orders = np.array([0, 1])
+    calls = _counted_tail(monkeypatch)
+    a = M.march(yl, h, compile_graph(model.graph), t, leaf=leaf, orders=orders)
+    assert calls == [t.size - int(np.searchsorted(t, 4.0))]  # the steps from TOFF on
+    assert np.all(a[0][t.size - calls[0]:] == 0.0) and np.abs(a[1][-1]).max() > 0.0  # off, yet moving
+    _no_tail(monkeypatch)
+    b = M.march(yl, h, compile_graph(model.graph), t, leaf=leaf, orders=orders)
+    _assert_same(a, b, t.size)
+
+
+def test_early_stop_in_the_tail(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A response that grows after the SWITCH stops the march at the same step with or without the tail."""
+    model = _loop_model(tmp_path, 4.0)
+    t, h, yl = _inputs(model, 4, grow=6.0)
+    kw = {"orders": np.array([0, 1]), "divlim": 20.0, "forced_end": 200}
+    calls = _counted_tail(monkeypatch)
+    a = M.march(yl, h, compile_graph(model.graph), t, **kw)
+    assert calls and 4.5 < t[a[2]["stop_index"]] < t[-1]
+    _no_tail(monkeypatch)
+    b = M.march(yl, h, compile_graph(model.graph), t, **kw)
+    _assert_same(a, b, t.size)
+
+
+def test_batch_of_runs_with_their_own_toff(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Runs of a batch switch off at different times: the batch marches to the latest TOFF, then each
+    run's tail; each run equals its own full march."""
+    models = [_loop_model(tmp_path, toff) for toff in (3.0, 4.0)]
+    t, h, _ = _inputs(models[0], 5)
+    yls = [_inputs(models[0], 6 + r)[2] for r in range(2)]
+    orders = np.array([0, 1])
+    calls = _counted_tail(monkeypatch)
+    out = M.march_batch(yls, h, [compile_graph(m.graph) for m in models], t, orders=orders)
+    assert calls == [t.size - int(np.searchsorted(t, 4.0))] * 2
+    _no_tail(monkeypatch)
+    for yl, m, a in zip(yls, models, out, strict=True):
+        _assert_same(a, M.march(yl, h, compile_graph(m.graph), t, orders=orders), t.size)
