@@ -88,7 +88,12 @@ class TabulatedAero:
     def q_terms(self, k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``Q(ik_f) = sum_p c[f, p] B[idx[f, p]]`` (see :func:`dynresp_py.aero.base.q_terms`)."""
         j, dx = self._locate(k)
-        c = np.vander(dx, 4, increasing=True).astype(complex)  # (k - k_j)^p, p = 0..3
+        c = np.empty((dx.size, 4), dtype=complex)  # (k - k_j)^p, p = 0..3 (as np.vander forms them)
+        c[:, 0] = 1.0
+        c[:, 1] = dx
+        dx2 = dx * dx
+        c[:, 2] = dx2
+        c[:, 3] = dx2 * dx
         return c, 4 * j[:, None] + np.arange(4), self._coefficients()
 
     def q_matrix(self, k: np.ndarray) -> np.ndarray:

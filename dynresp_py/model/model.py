@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -30,10 +31,12 @@ class TimeWindow:
     dt: float
     n: int
 
-    @property
+    @cached_property
     def time(self) -> np.ndarray:
-        """The sample times t_n (n,), s."""
-        return self.t0 + self.dt * np.arange(self.n)
+        """The sample times t_n (n,), s (read-only: formed once, shared by every part of a run)."""
+        t = self.t0 + self.dt * np.arange(self.n)
+        t.flags.writeable = False
+        return t
 
 
 @dataclass

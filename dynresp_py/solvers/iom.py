@@ -61,7 +61,7 @@ class LinearBlock:
     k_needed: float
     aero_warnings: list[str]
     core: diagnostics.CoreVerdict | None = None  # core-stability verdict (depends on the block only)
-    spectra: dict = field(default_factory=dict)  # the march's FFTs of h per convolution length (march.py)
+    spectra: dict = field(default_factory=dict)  # the march's FFTs of h per convolution length (march.py; N: the FRF)
 
     @property
     def xb(self) -> np.ndarray:
@@ -491,7 +491,15 @@ def solve_linear_block(model: Model, exact_all: bool = False) -> LinearBlock:
             warns.append(f"the aerodynamic table goes up to k = {aero.k_max:.4g}; the run needed k up to "
                          f"{kmax:.4g} (the Nyquist frequency pi/DT, at V = {model.velocity:g}): above "
                          f"k = {aero.k_max:.4g} the last value was held. Extend the table or make DT larger")
-    return LinearBlock(omega, frf, na, fdofs, ylu, yld, h, h_coll, crows, orders, kmax, warns)
+    lb = LinearBlock(omega, frf, na, fdofs, ylu, yld, h, h_coll, crows, orders, kmax, warns)
+    # the march's kernel spectrum at the window's length is the spectrum h came from (the rfft of the
+    # irfft, to rounding: without the imaginary parts at 0 and at Nyquist, which irfft ignores)
+    H = np.array(ylu_disp)
+    H.imag[0] = 0.0
+    if N % 2 == 0:
+        H.imag[-1] = 0.0
+    lb.spectra[N] = H
+    return lb
 
 
 def _first_singular(A: np.ndarray) -> int:
@@ -749,6 +757,14 @@ def _rebuild(lb: LinearBlock, ext: External, yl_w: np.ndarray, u: np.ndarray,
     return xi, y_reb
 
 
+def _outputs(xi: np.ndarray, names: list[str], rows: list[np.ndarray]) -> dict[str, np.ndarray]:
+    """``xi @ row`` (N,) for each named modal row (n,), as one matrix product (numpy's product of an
+    (N, n) array with one vector takes a slow path for a few modes: 2 to 3x the time per row)."""
+    if not rows:
+        return {}
+    return dict(zip(names, np.ascontiguousarray((xi @ np.column_stack(rows)).T), strict=True))
+
+
 def _assemble(model: Model, lb: LinearBlock, prog: object, sigs: np.ndarray, stats: dict, core: dict,
               xi: np.ndarray, y_reb: np.ndarray, divlim: float | None, t_start: float) -> Result:
     """The run's result: signals, OUTGRID and LOADOUT channels, loops, diagnostics and the verdict."""
@@ -757,8 +773,9 @@ def _assemble(model: Model, lb: LinearBlock, prog: object, sigs: np.ndarray, sta
     warnings = list(model.warnings) + list(lb.aero_warnings)
     stop = int(stats.get("stop_index", -1))
     signals = dict(zip(prog.names, np.array(sigs.T), strict=True))  # one copy: each signal a contiguous row
-    outputs = {f"{gid}_{c}": xi @ model.structure.phi[(gid, c)] for gid, c in model.outgrids}
-    outputs.update({name: xi @ coef for name, coef in model.loads})  # LOADOUT
+    outputs = _outputs(xi, [f"{gid}_{c}" for gid, c in model.outgrids] + [name for name, _ in model.loads],
+                       [model.structure.phi[(gid, c)] for gid, c in model.outgrids]  # OUTGRID
+                       + [coef for _, coef in model.loads])  # LOADOUT
     switch_times = g.switch_times
     zone_end = min(switch_times) if switch_times else time[-1] + w.dt
     in_zone = time < zone_end

@@ -487,7 +487,7 @@ class _History:
         live = self._live()
         if self.end >= self.N or not live:
             return
-        L = sfft.next_fast_len(self.N, real=True)  # lags up to N - 1: no wrap-round
+        L = self.N  # lags up to N - 1: no wrap-round (and the linear block holds h's spectrum at N)
         U = sfft.rfft(_inputs(live, 0, self.end), n=L, axis=0)
         C = sfft.irfft(self._times(self._spectrum(L), U), n=L, axis=0)[self.end:self.N]
         for k, r in enumerate(live):
