@@ -87,6 +87,25 @@ def _sensor_value(x: float, xh: np.ndarray, n: int, s: int, order: int, dt: floa
 _sensor_value_jit = njit(cache=True, error_model="numpy", inline="always")(_sensor_value)
 
 
+def _early_stop_check(n: int, xh: np.ndarray, peak: np.ndarray, divlim: float, fe: int, stats: np.ndarray) -> bool:
+    """The early stop after step n (TIMEF DIVLIM; ``divlim`` > 0 and ``fe`` > 0, else never): over the
+    forced part (n < fe) ``peak`` (ns,) follows each sensor's peak displacement |xh|; from then on a
+    displacement above ``divlim`` times its peak sets ``stats[2]`` = n + 1 and returns True."""
+    if divlim > 0.0 and fe > 0:
+        if n < fe:
+            for s in range(xh.shape[1]):
+                peak[s] = max(peak[s], abs(xh[n, s]))
+        else:
+            for s in range(xh.shape[1]):
+                if peak[s] > 0.0 and abs(xh[n, s]) > divlim * peak[s]:
+                    stats[2] = n + 1
+            return stats[2] >= 0
+    return False
+
+
+_early_stop_jit = njit(cache=True, error_model="numpy", inline="always")(_early_stop_check)
+
+
 def _dot_tail(x: np.ndarray, y: np.ndarray, k: int) -> float:
     """``sum_j x[len(x) - k + j] * y[j]`` for j < k: the in-leaf history of one step, a
     contiguous dot product (compiled with re-association allowed, so that it is vectorized)."""
@@ -232,16 +251,8 @@ def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, 
         stats[0] = max(stats[0], it)
         if it >= maxit:
             stats[1] += 1
-        if divlim > 0.0 and fe > 0:
-            if n < fe:
-                for s in range(ns):
-                    peak[s] = max(peak[s], abs(xh[n, s]))
-            else:
-                for s in range(ns):
-                    if peak[s] > 0.0 and abs(xh[n, s]) > divlim * peak[s]:
-                        stats[2] = n + 1
-                if stats[2] >= 0:
-                    return
+        if _STOP(n, xh, peak, divlim, fe, stats):
+            return
 
 
 _EVAL = eval_nodes_inline
@@ -249,6 +260,7 @@ _EVAL_JAC = eval_nodes
 _COMMIT = commit_nodes_inline
 _SENSOR = _sensor_value_jit
 _DOT = _dot_tail_jit
+_STOP = _early_stop_jit
 _leaf = njit(cache=True, error_model="numpy")(_leaf_body)
 
 
@@ -277,16 +289,8 @@ def _tail(n0: int, base: np.ndarray, u: np.ndarray, sigs: np.ndarray, time: np.n
         for k in range(K):
             sigs[n, k] = ws[o_sig + k]
         commit_nodes(ip, ws)
-        if divlim > 0.0 and fe > 0:
-            if n < fe:
-                for s in range(ns):
-                    peak[s] = max(peak[s], abs(xh[n, s]))
-            else:
-                for s in range(ns):
-                    if peak[s] > 0.0 and abs(xh[n, s]) > divlim * peak[s]:
-                        stats[2] = n + 1
-                if stats[2] >= 0:
-                    return
+        if _early_stop_jit(n, xh, peak, divlim, fe, stats):
+            return
 
 
 def _python_leaf(prog: Program) -> Callable[..., None]:
@@ -301,7 +305,8 @@ def _python_leaf(prog: Program) -> Callable[..., None]:
         prog.commit(last_t[0])  # the step's time: every commit follows an evaluation at that time
 
     return types.FunctionType(_leaf_body.__code__, dict(globals(), _EVAL=eval_fn, _EVAL_JAC=eval_fn, _COMMIT=commit_fn,
-                                                        _SENSOR=_sensor_value, _DOT=_dot_tail_py))
+                                                        _SENSOR=_sensor_value, _DOT=_dot_tail_py,
+                                                        _STOP=_early_stop_check))
 
 
 def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: float = 1e-11,
