@@ -1,7 +1,8 @@
 """The march's open-loop tail: once every actuator's input is off (a SWITCH past its TOFF), the steps
 are one graph evaluation each at the forced response plus the whole history (one FFT convolution),
-without iterations. Checked against the same march with the tail turned off (every step iterated
-and convolved in the leaves) and, through tests/test_iom_core.py, against the O(N^2) sum."""
+without iterations or in-leaf history (the leaf's open-loop mode). Checked against the same march
+with the tail turned off (every step iterated and convolved in the leaves) and, through
+tests/test_iom_core.py, against the O(N^2) sum."""
 
 from __future__ import annotations
 
@@ -68,14 +69,15 @@ def _no_tail(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def _counted_tail(monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    """The number of steps of each run's open-loop tail, as the march calls it."""
     calls: list[int] = []
-    tail = M._tail
+    tail = M._BatchRun.tail
 
-    def counted(n0: int, base: np.ndarray, *rest: object) -> None:
-        calls.append(base.shape[0])
-        tail(n0, base, *rest)
+    def counted(run: M._BatchRun, lo: int, hist: np.ndarray) -> None:
+        calls.append(hist.shape[0])
+        tail(run, lo, hist)
 
-    monkeypatch.setattr(M, "_tail", counted)
+    monkeypatch.setattr(M._BatchRun, "tail", counted)
     return calls
 
 

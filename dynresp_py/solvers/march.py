@@ -28,8 +28,8 @@ Once every actuator's input is off for good (a SWITCH past its TOFF, ``Program.o
 end of the simulation zone), the loop is open and the rest of the window is the linear response:
 its history is one FFT convolution of the inputs before, and each remaining step is one
 evaluation of the graph (the signals and element states it records), without iterations
-(:func:`_tail`). The full march gives the same there: its last evaluation of each such step is
-at u = 0.
+(the leaf's open-loop mode). The full march gives the same there: its last evaluation of each
+such step is at u = 0.
 
 Layer 5 (tests/test_layers.py): imported within ``solvers`` and by io and the layers above.
 """
@@ -49,7 +49,6 @@ from ..nonlinear.elements import (
     H_SENS,
     H_SIG,
     Program,
-    commit_nodes,
     commit_nodes_inline,
     eval_nodes,
     eval_nodes_inline,
@@ -87,25 +86,6 @@ def _sensor_value(x: float, xh: np.ndarray, n: int, s: int, order: int, dt: floa
 _sensor_value_jit = njit(cache=True, error_model="numpy", inline="always")(_sensor_value)
 
 
-def _early_stop_check(n: int, xh: np.ndarray, peak: np.ndarray, divlim: float, fe: int, stats: np.ndarray) -> bool:
-    """The early stop after step n (TIMEF DIVLIM; ``divlim`` > 0 and ``fe`` > 0, else never): over the
-    forced part (n < fe) ``peak`` (ns,) follows each sensor's peak displacement |xh|; from then on a
-    displacement above ``divlim`` times its peak sets ``stats[2]`` = n + 1 and returns True."""
-    if divlim > 0.0 and fe > 0:
-        if n < fe:
-            for s in range(xh.shape[1]):
-                peak[s] = max(peak[s], abs(xh[n, s]))
-        else:
-            for s in range(xh.shape[1]):
-                if peak[s] > 0.0 and abs(xh[n, s]) > divlim * peak[s]:
-                    stats[2] = n + 1
-            return stats[2] >= 0
-    return False
-
-
-_early_stop_jit = njit(cache=True, error_model="numpy", inline="always")(_early_stop_check)
-
-
 def _dot_tail(x: np.ndarray, y: np.ndarray, k: int) -> float:
     """``sum_j x[len(x) - k + j] * y[j]`` for j < k: the in-leaf history of one step, a
     contiguous dot product (compiled with re-association allowed, so that it is vectorized)."""
@@ -139,7 +119,7 @@ def _reversed_h(h: np.ndarray, leaf: int) -> np.ndarray:
 def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, u: np.ndarray,
                sigs: np.ndarray, time: np.ndarray, ip: np.ndarray, fp: np.ndarray, ws: np.ndarray,
                tol: float, maxit: int, stats: np.ndarray, orders: np.ndarray, xh: np.ndarray,
-               dt: float, hr: np.ndarray, peak: np.ndarray, divlim: float, fe: int) -> None:
+               dt: float, hr: np.ndarray, peak: np.ndarray, divlim: float, fe: int, n_open: int) -> None:
     """March steps l..r-1 (see the module docstring); ``_EVAL`` / ``_COMMIT`` are the graph kernels.
 
     ``yl``, ``hist`` and ``h`` are for the sensors' displacements; a VELO or ACCE sensor is the
@@ -152,6 +132,11 @@ def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, 
     Early stop (``divlim`` > 0 and ``fe`` > 0): ``peak`` (ns,) is the running peak of each
     sensor's displacement over samples 0 .. fe - 1; from sample fe on, once a displacement
     exceeds ``divlim`` times its peak, ``stats[2]`` = the next sample and the march returns.
+
+    The open loop (steps n >= ``n_open``, every actuator's input off: ``Program.off_time``):
+    ``hist`` holds the whole history sum and u = 0, so the step is one evaluation of the graph at
+    the sensors' values, committed (no in-leaf history, no iterations; r - l may exceed ``hr``'s
+    length there).
 
     It is one piece because it is the numba kernel of the march: the inner loop (convolution
     history, fixed-point iterations, graph evaluation and commit of each step) is compiled as a
@@ -173,13 +158,17 @@ def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, 
     ub = np.empty((na, hr.shape[2]))
     for n in range(l, r):
         t = time[n]
+        closed = n < n_open
         for s in range(ns):
             acc = yl[n, s] + hist[n, s]
-            for a in range(na):
-                acc += _DOT(hr[s, a], ub[a], n - l)
+            if closed:
+                for a in range(na):
+                    acc += _DOT(hr[s, a], ub[a], n - l)
             base[s] = acc
         for a in range(na):
-            if n > 1:
+            if not closed:
+                uk[a] = 0.0
+            elif n > 1:
                 uk[a] = 2.0 * u[n - 1, a] - u[n - 2, a]
             elif n > 0:
                 uk[a] = u[n - 1, a]
@@ -244,15 +233,24 @@ def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, 
         # the last evaluation was at uk (its trial states are in place): commit it
         for a in range(na):
             u[n, a] = g[a]
-            ub[a, n - l] = g[a]
+            if closed:
+                ub[a, n - l] = g[a]
         for k in range(K):
             sigs[n, k] = ws[o_sig + k]
         _COMMIT(ip, ws)
         stats[0] = max(stats[0], it)
         if it >= maxit:
             stats[1] += 1
-        if _STOP(n, xh, peak, divlim, fe, stats):
-            return
+        if divlim > 0.0 and fe > 0:
+            if n < fe:
+                for s in range(ns):
+                    peak[s] = max(peak[s], abs(xh[n, s]))
+            else:
+                for s in range(ns):
+                    if peak[s] > 0.0 and abs(xh[n, s]) > divlim * peak[s]:
+                        stats[2] = n + 1
+                if stats[2] >= 0:
+                    return
 
 
 _EVAL = eval_nodes_inline
@@ -260,37 +258,7 @@ _EVAL_JAC = eval_nodes
 _COMMIT = commit_nodes_inline
 _SENSOR = _sensor_value_jit
 _DOT = _dot_tail_jit
-_STOP = _early_stop_jit
 _leaf = njit(cache=True, error_model="numpy")(_leaf_body)
-
-
-@njit(cache=True, error_model="numpy")
-def _tail(n0: int, base: np.ndarray, u: np.ndarray, sigs: np.ndarray, time: np.ndarray, ip: np.ndarray,
-          fp: np.ndarray, ws: np.ndarray, stats: np.ndarray, orders: np.ndarray, xh: np.ndarray, dt: float,
-          peak: np.ndarray, divlim: float, fe: int) -> None:  # pragma: no cover (compiled)
-    """Steps n0 .. n0 + len(base) - 1 once every actuator's input is off (``Program.off_time``):
-    the sensors' displacements are ``base`` (the forced response plus the whole history, the
-    loop being open), so each step is one evaluation of the graph at them, committed, without
-    iterations or convolution: the signals, the element states and the early stop as
-    :func:`_leaf_body` gives them there (its last evaluation is at u = 0)."""
-    ns = base.shape[1]
-    na = u.shape[1]
-    K = ip[H_K]
-    o_act, o_sig, o_sens = ip[H_ACT], ip[H_SIG], ip[H_SENS]
-    for i in range(base.shape[0]):
-        n = n0 + i
-        for s in range(ns):
-            x = base[i, s]
-            xh[n, s] = x
-            ws[o_sens + s] = _sensor_value_jit(x, xh, n, s, orders[s], dt)
-        eval_nodes(0, K, ip, fp, ws, time[n])
-        for a in range(na):
-            u[n, a] = ws[o_sig + ip[o_act + a]]
-        for k in range(K):
-            sigs[n, k] = ws[o_sig + k]
-        commit_nodes(ip, ws)
-        if _early_stop_jit(n, xh, peak, divlim, fe, stats):
-            return
 
 
 def _python_leaf(prog: Program) -> Callable[..., None]:
@@ -305,8 +273,7 @@ def _python_leaf(prog: Program) -> Callable[..., None]:
         prog.commit(last_t[0])  # the step's time: every commit follows an evaluation at that time
 
     return types.FunctionType(_leaf_body.__code__, dict(globals(), _EVAL=eval_fn, _EVAL_JAC=eval_fn, _COMMIT=commit_fn,
-                                                        _SENSOR=_sensor_value, _DOT=_dot_tail_py,
-                                                        _STOP=_early_stop_check))
+                                                        _SENSOR=_sensor_value, _DOT=_dot_tail_py))
 
 
 def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: float = 1e-11,
@@ -349,18 +316,18 @@ def _h_spectrum(h: np.ndarray, L: int, cache: dict[int, np.ndarray]) -> np.ndarr
         cache[L] = sfft.rfft(hl, axis=0)
     return cache[L]
 
-def _leaf_function(prog: Program, arrays: tuple, settings: tuple) -> Callable[[int, int], None]:
-    """The leaf of the march over steps lo..hi-1: the compiled ``_leaf``, or the same body run by
-    Python when the program holds USERFUN elements. ``arrays`` = (yl, hist, h, u, sigs, time) and
-    ``settings`` = (tol, maxit, stats, orders, xh, dt, hr, peak, divlim, fe), as :func:`_leaf_body`
-    takes them."""
+def _leaf_function(prog: Program, arrays: tuple, settings: tuple) -> Callable[[int, int, int], None]:
+    """The leaf of the march over steps lo..hi-1, the open loop from step n_open on: the compiled
+    ``_leaf``, or the same body run by Python when the program holds USERFUN elements. ``arrays`` =
+    (yl, hist, h, u, sigs, time) and ``settings`` = (tol, maxit, stats, orders, xh, dt, hr, peak,
+    divlim, fe), as :func:`_leaf_body` takes them."""
     yl, hist, h, u, sigs, time = arrays
     tol, maxit, stats, orders, xh, dt, hr, peak, divlim, fe = settings
     body = _python_leaf(prog) if prog.has_user else _leaf
 
-    def leaf_fn(lo: int, hi: int) -> None:
+    def leaf_fn(lo: int, hi: int, n_open: int) -> None:
         body(lo, hi, yl, hist, h, u, sigs, time, prog.ip, prog.fp, prog.ws, tol, maxit, stats, orders, xh, dt, hr,
-             peak, divlim, fe)
+             peak, divlim, fe, n_open)
 
     return leaf_fn
 
@@ -395,21 +362,21 @@ class _BatchRun:
         self.stats = np.array([0, 0, -1], dtype=np.int64)
         self.stop = -1
         dt = float(time[1] - time[0]) if N > 1 else 1.0
-        early = _early_stop(divlim, forced_end, ns)
         self.kern = _leaf_function(prog, (yl, self.hist, h, self.u, self.sigs, time),
-                                   (tol, maxit, self.stats, orders, self.xh, dt, hr) + early)
-        self._tail_args = (self.u, self.sigs, time, prog.ip, prog.fp, prog.ws, self.stats, orders, self.xh, dt) + early
-        # the first step from which every actuator's input is off (the loop open): marched by _tail
+                                   (tol, maxit, self.stats, orders, self.xh, dt, hr)
+                                   + _early_stop(divlim, forced_end, ns))
+        # the first step from which every actuator's input is off (the loop open): the tail
         self.off = N if prog.has_user else int(np.searchsorted(time[:N], prog.off_time(), side="left"))
 
     def leaf(self, lo: int, hi: int) -> None:
         """March steps lo..hi-1 (to the early stop, as in :func:`march`)."""
-        self.kern(lo, hi)
+        self.kern(lo, hi, hi)
         self.stop = int(self.stats[2])
 
     def tail(self, lo: int, hist: np.ndarray) -> None:
-        """Steps lo.. (lo >= ``off``) with ``hist`` (N - lo, ns) their whole history sum: :func:`_tail`."""
-        _tail(lo, np.ascontiguousarray(self.yl[lo:] + hist), *self._tail_args)
+        """The open loop's steps lo.. (lo >= ``off``), ``hist`` (N - lo, ns) their whole history sum."""
+        self.hist[lo:] = hist
+        self.kern(lo, self.hist.shape[0], lo)
         self.stop = int(self.stats[2])
 
     def result(self) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
