@@ -39,7 +39,7 @@ from ..nonlinear.elements import apply_preloads, compile_graph, reset_users
 from ..result import Result
 from . import diagnostics
 from .dense import lu_solve
-from .march import march, march_batch
+from .march import kernel_spectra, march, march_batch
 
 CHUNK_BYTES = 64 * 2**20
 
@@ -491,15 +491,8 @@ def solve_linear_block(model: Model, exact_all: bool = False) -> LinearBlock:
             warns.append(f"the aerodynamic table goes up to k = {aero.k_max:.4g}; the run needed k up to "
                          f"{kmax:.4g} (the Nyquist frequency pi/DT, at V = {model.velocity:g}): above "
                          f"k = {aero.k_max:.4g} the last value was held. Extend the table or make DT larger")
-    lb = LinearBlock(omega, frf, na, fdofs, ylu, yld, h, h_coll, crows, orders, kmax, warns)
-    # the march's kernel spectrum at the window's length is the spectrum h came from (the rfft of the
-    # irfft, to rounding: without the imaginary parts at 0 and at Nyquist, which irfft ignores)
-    H = np.array(ylu_disp)
-    H.imag[0] = 0.0
-    if N % 2 == 0:
-        H.imag[-1] = 0.0
-    lb.spectra[N] = H
-    return lb
+    return LinearBlock(omega, frf, na, fdofs, ylu, yld, h, h_coll, crows, orders, kmax, warns,
+                       spectra=kernel_spectra(ylu_disp, N))  # h's spectrum, for the march
 
 
 def _first_singular(A: np.ndarray) -> int:

@@ -316,6 +316,19 @@ def _h_spectrum(h: np.ndarray, L: int, cache: dict[int, np.ndarray]) -> np.ndarr
         cache[L] = sfft.rfft(hl, axis=0)
     return cache[L]
 
+
+def kernel_spectra(H: np.ndarray, N: int) -> dict[int, np.ndarray]:
+    """A ``spectra`` cache for :func:`march` (see :func:`_h_spectrum`) holding the kernel's spectrum
+    at the window's length N, from the spectrum ``H`` (N // 2 + 1, ns, na) that h was formed from
+    (``h = irfft(H, n=N)``): the rfft of h is H to rounding, without the imaginary parts at 0 and
+    at Nyquist, which irfft ignores. Saves the march one N-point transform per run."""
+    Hs = np.array(H, dtype=complex)
+    Hs.imag[0] = 0.0
+    if N % 2 == 0:
+        Hs.imag[-1] = 0.0
+    return {N: Hs}
+
+
 def _leaf_function(prog: Program, arrays: tuple, settings: tuple) -> Callable[[int, int, int], None]:
     """The leaf of the march over steps lo..hi-1, the open loop from step n_open on: the compiled
     ``_leaf``, or the same body run by Python when the program holds USERFUN elements. ``arrays`` =
@@ -438,7 +451,9 @@ class _History:
     segment h[(d-1)B : (d+1)B] (lags up to 2B - 1 from each leaf; the second half of the length-2B
     circular convolution is exact, no wrap-round). A span costs two transforms of length 2B per
     leaf instead of the log2(span) levels of larger ones. The kernel spectra are kept in ``cache``
-    (the linear block's: shared by every run on it)."""
+    (the linear block's: shared by every run on it). Both levels end at ``end``, the step from which
+    every run's loop is open (``_BatchRun.off``); after it, one FFT convolution of all the inputs
+    gives the rest of the history (:meth:`solve`)."""
 
     def __init__(self, h: np.ndarray, leaf: int, runs: list[_BatchRun], cache: dict,
                  on_leaf: Callable[[int], object] | None) -> None:
