@@ -121,6 +121,75 @@ def test_table_above_its_range_holds_the_last_value() -> None:
     np.testing.assert_allclose(tab.q_matrix(k), q, rtol=1e-14)  # through the table points
 
 
+
+@pytest.mark.parametrize("interp", ["cubic", "linear"])
+def test_table_terms_at_any_k_against_scipy(interp: str) -> None:
+    """The compiled interval search of the table's terms (a walk along increasing k, a bisection
+    otherwise) against scipy's own evaluation of the same spline (or numpy's linear interpolation),
+    for k increasing, shuffled, repeated, on the knots and outside the table (clipped: the end
+    values held). Two evaluations of one polynomial: they agree to rounding."""
+    from scipy.interpolate import CubicSpline
+
+    rng = np.random.default_rng(5)
+    kt = np.r_[0.0, np.sort(rng.uniform(0.0, 2.0, 11))]
+    q = rng.normal(size=(kt.size, 3, 3)) + 1j * rng.normal(size=(kt.size, 3, 3))
+    tab = TabulatedAero(kt, q, interp=interp)
+    k_up = np.linspace(-0.5, 2.5, 997)
+    k_any = np.r_[rng.permutation(k_up), kt, kt[::-1], 0.7, 0.7, kt[-1] + 1.0]
+    kc = np.clip(k_any, kt[0], kt[-1])
+    if interp == "cubic":
+        ref = CubicSpline(kt, q, axis=0, bc_type="not-a-knot")(kc)
+    else:
+        flat = q.reshape(kt.size, -1)
+        ref = np.stack([np.interp(kc, kt, flat[:, i].real) + 1j * np.interp(kc, kt, flat[:, i].imag)
+                        for i in range(flat.shape[1])], axis=1).reshape(-1, 3, 3)
+    got = tab.q_matrix(k_any)
+    assert np.abs(got - ref).max() <= 1e-12 * np.abs(q).max()
+    # the walk (increasing k) and the bisection (any order) find the same intervals
+    c_up, i_up, _ = tab.q_terms(k_up)
+    perm = rng.permutation(k_up.size)
+    c_p, i_p, _ = tab.q_terms(k_up[perm])
+    assert np.array_equal(c_p, c_up[perm]) and np.array_equal(i_p, i_up[perm])
+
+
+def test_duplicate_impulse_responses_are_transformed_once(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Collocated sensor, actuator and force give identical spectra: each distinct one is inverse
+    transformed once and copied. Checked against numpy's own inverse FFT of every column."""
+    rng = np.random.default_rng(2)
+    N = 250
+    a, b = (rng.normal(size=N // 2 + 1) + 1j * rng.normal(size=N // 2 + 1) for _ in range(2))
+    spectra = [a, b, a.copy(), b[::-1][::-1], a]
+    shapes = []
+    real_irfft = iom.sfft.irfft
+
+    def counting(x, *args, **kw):  # noqa: ANN001, ANN002, ANN003, ANN202
+        shapes.append(np.shape(x))
+        return real_irfft(x, *args, **kw)
+
+    monkeypatch.setattr(iom.sfft, "irfft", counting)
+    ht = iom._irfft_distinct(spectra, N)
+    assert shapes == [(N // 2 + 1, 2)]  # two distinct spectra
+    ref = np.column_stack([np.fft.irfft(s, n=N) for s in spectra])
+    assert ht.shape == (N, 5) and np.abs(ht - ref).max() <= 1e-13 * np.abs(ref).max()
+    assert np.array_equal(ht[:, 0], ht[:, 2]) and np.array_equal(ht[:, 1], ht[:, 3])
+    assert iom._irfft_distinct([], N).shape == (N, 0)
+
+
+@pytest.mark.parametrize("every", [True, False])
+def test_collocated_projection_against_einsum(every: bool) -> None:
+    """``project_diagonal`` (one compiled pass for all columns) against numpy's einsum on the
+    expanded responses, with every frequency solved or only some (the rest interpolated)."""
+    rng = np.random.default_rng(4)
+    nf, n, m = 300, 5, 3
+    known = np.arange(nf) if every else np.unique(np.r_[np.arange(0, nf, 7), nf - 1])
+    V = rng.normal(size=(known.size, n, m)) + 1j * rng.normal(size=(known.size, n, m))
+    rows = rng.normal(size=(m, n))
+    rows[0, 1] = rows[2, 4] = 0.0  # a sensor row holds a few modes' shapes
+    frf = iom.FrequencyResponses(nf, known, V)
+    ref = np.einsum("cj,fjc->fc", rows, frf.full())
+    got = frf.project_diagonal(rows)
+    assert got.shape == (nf, m) and np.abs(got - ref).max() <= 1e-13 * np.abs(ref).max()
+
 def _th_error(dt: float, aero_of, ref: dr.Result) -> float:  # noqa: ANN001
     m = mm.build(dr.load_deck(SECTION, {"TIMEF.1.DT": dt}))
     m.aero = aero_of(m)

@@ -21,6 +21,7 @@ from __future__ import annotations
 import hashlib
 
 import numpy as np
+from numba import njit
 
 INTERPOLATIONS = ("cubic", "linear")
 
@@ -76,25 +77,18 @@ class TabulatedAero:
             self._coef = np.ascontiguousarray(c.transpose(1, 0, 2)).reshape(-1, n, n)
         return self._coef
 
-    def _locate(self, k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The interval index j and the offset k - k_j (k clipped to the table: last value held)."""
-        k = np.atleast_1d(np.asarray(k, dtype=float))
-        if len(self.k) == 1:
-            return np.zeros(k.size, dtype=np.int64), np.zeros(k.size)
-        kc = np.clip(k, self.k[0], self.k[-1])
-        j = np.clip(np.searchsorted(self.k, kc, side="right") - 1, 0, len(self.k) - 2)
-        return j.astype(np.int64), kc - self.k[j]
-
     def q_terms(self, k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``Q(ik_f) = sum_p c[f, p] B[idx[f, p]]`` (see :func:`dynresp_py.aero.base.q_terms`)."""
-        j, dx = self._locate(k)
-        c = np.empty((dx.size, 4), dtype=complex)  # (k - k_j)^p, p = 0..3 (as np.vander forms them)
-        c[:, 0] = 1.0
-        c[:, 1] = dx
-        dx2 = dx * dx
-        c[:, 2] = dx2
-        c[:, 3] = dx2 * dx
-        return c, 4 * j[:, None] + np.arange(4), self._coefficients()
+        k = np.ascontiguousarray(np.atleast_1d(np.asarray(k, dtype=float)))
+        c = np.empty((k.size, 4), dtype=complex)
+        idx = np.empty((k.size, 4), dtype=np.int64)
+        if len(self.k) == 1:  # one k: Q is constant
+            c[:] = 0.0
+            c[:, 0] = 1.0
+            idx[:] = np.arange(4)
+        else:
+            _cubic_terms(self.k, k, c, idx)
+        return c, idx, self._coefficients()
 
     def q_matrix(self, k: np.ndarray) -> np.ndarray:
         """Q at reduced frequencies ``k`` (nk_out,) -> (nk_out, n, n) complex."""
@@ -104,3 +98,39 @@ class TabulatedAero:
     def warnings(self) -> list[str]:
         """No standing warnings (the k range is checked by the analysis that needs it)."""
         return []
+
+
+@njit(cache=True, error_model="numpy")
+def _cubic_terms(knots: np.ndarray, k: np.ndarray, c: np.ndarray, idx: np.ndarray) -> None:  # pragma: no cover
+    """The terms of :meth:`TabulatedAero.q_terms` at the reduced frequencies ``k`` (nf,) for the
+    table's ``knots`` (nk >= 2, increasing): k clipped to the table (the last value held), its
+    interval j (the last knot <= k, at most nk - 2), ``c[f] = (1, d, d^2, d^3)`` with d = k - k_j
+    and ``idx[f, p] = 4 j + p``. One pass: the interval search walks on from the previous
+    frequency's while k increases (the FFT grid), a bisection otherwise."""
+    nk = knots.size
+    lo_k, hi_k = knots[0], knots[nk - 1]
+    i = 0  # the number of knots <= x (x >= knots[0]: i >= 1)
+    prev = -np.inf
+    for f in range(k.size):
+        x = min(max(k[f], lo_k), hi_k)
+        if x < prev:  # not increasing: bisect for the first knot > x
+            a, b = 0, nk
+            while a < b:
+                m = (a + b) // 2
+                if knots[m] <= x:
+                    a = m + 1
+                else:
+                    b = m
+            i = a
+        while i < nk and knots[i] <= x:
+            i += 1
+        prev = x
+        j = min(i - 1, nk - 2)
+        d = x - knots[j]
+        d2 = d * d
+        c[f, 0] = 1.0
+        c[f, 1] = d
+        c[f, 2] = d2
+        c[f, 3] = d2 * d
+        for p in range(4):
+            idx[f, p] = 4 * j + p

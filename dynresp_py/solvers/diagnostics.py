@@ -88,17 +88,23 @@ def core_stability(model: Any, lb: Any) -> CoreVerdict:
     out = CoreVerdict()
     N = lb.h.shape[0]
     # one contiguous row per response: numpy reduces a few long rows fast, not a few columns
-    mag = np.abs(np.ascontiguousarray(np.concatenate([lb.h.reshape(N, -1), lb.h_coll.reshape(N, -1)], axis=1).T))
+    hs, hc = lb.h.reshape(N, -1), lb.h_coll.reshape(N, -1)
+    mag = np.empty((hs.shape[1] + hc.shape[1], N))
+    mag[:hs.shape[1]], mag[hs.shape[1]:] = hs.T, hc.T
+    np.abs(mag, out=mag)
     if mag.size == 0 or N < 64:
         return out
     peak = mag.max(axis=1)
     ok = peak > 0
     if not ok.any():
         return out
-    mag = mag[ok] / peak[ok, None]
-    q4 = mag[:, 3 * N // 4:].max(axis=1)  # the anticausal part: the last quarter of the window
-    near = mag[:, 15 * N // 16:].max(axis=1)  # just before t = 0-
-    far = mag[:, 3 * N // 4:13 * N // 16].max(axis=1)
+    # the parts' peaks relative to the whole: max(|h|) / peak is max(|h| / peak) to the last bit
+    # (division by a positive number is monotonic under rounding), without dividing every sample
+    if not ok.all():
+        mag, peak = mag[ok], peak[ok]
+    q4 = mag[:, 3 * N // 4:].max(axis=1) / peak  # the anticausal part: the last quarter of the window
+    near = mag[:, 15 * N // 16:].max(axis=1) / peak  # just before t = 0-
+    far = mag[:, 3 * N // 4:13 * N // 16].max(axis=1) / peak
     ratio = float(q4.max())
     growth = float(np.max(near / np.maximum(far, 1e-300)))
     out.acausal_ratio = ratio

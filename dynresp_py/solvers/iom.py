@@ -338,6 +338,23 @@ def _project_rows(rows: np.ndarray, V: np.ndarray, c0: int, c1: int) -> np.ndarr
     return out
 
 
+
+@njit(cache=True, error_model="numpy")
+def _project_diagonal(rows: np.ndarray, V: np.ndarray) -> np.ndarray:  # pragma: no cover (compiled)
+    """``out[f, c] = sum_j rows[c, j] V[f, j, c]`` (nf, m) for real rows (m, n) and complex V (nf, n, m):
+    each column of V seen through its own row (the collocated responses), as :func:`_project_rows`
+    forms each entry (the rows' zeros skipped, in the same order)."""
+    nf, n, m = V.shape
+    out = np.zeros((nf, m), dtype=np.complex128)
+    for f in range(nf):
+        for c in range(m):
+            for j in range(n):
+                w = rows[c, j]
+                if w != 0.0:
+                    out[f, c] += w * V[f, j, c]
+    return out
+
+
 class FrequencyResponses:
     """``X = A(i omega)^-1 rhs`` (nf, n, m) on the FFT grid, held at the exactly solved frequencies
     (``known``, sorted, and ``values`` (nk, n, m)): elsewhere X is the polynomial through the
@@ -394,6 +411,12 @@ class FrequencyResponses:
         """``rows @ X[:, :, cols]`` at every frequency (nf, r, ncols) for real rows (r, n): projected at
         the solved frequencies, then interpolated (the interpolation is linear: the same to roundoff)."""
         P = _project_rows(rows, self.values, cols.start, cols.stop)
+        return P if self.known.size == self.nf else self.expand(P)
+
+    def project_diagonal(self, rows: np.ndarray) -> np.ndarray:
+        """``rows[c] @ X[:, :, c]`` at every frequency (nf, m) for real rows (m, n): each right-hand
+        side seen through its own row (as :meth:`project`, one call for all the columns)."""
+        P = _project_diagonal(rows, self.values)
         return P if self.known.size == self.nf else self.expand(P)
 
 
@@ -476,10 +499,10 @@ def solve_linear_block(model: Model, exact_all: bool = False) -> LinearBlock:
     ylu = ylu_disp * derivative_factors(omega, orders)[:, :, None]
     # collocated responses (each actuator and force direction seen at its own DOF): a mode that the
     # run excites shows in them, so their anticausal part reveals any unstable mode that matters
-    cols = np.ascontiguousarray(rhs.real.T, dtype=float)
-    coll = [frf.project(cols[j:j + 1], slice(j, j + 1))[:, 0, 0] for j in range(m)]
+    coll = frf.project_diagonal(np.ascontiguousarray(rhs.real.T, dtype=float))  # (nf, m)
     # the march works on displacements (a VELO / ACCE sensor is differentiated inside the step)
-    ht = sfft.irfft(np.column_stack([ylu_disp.reshape(omega.size, ns * na)] + coll), n=N, axis=0)
+    yflat = ylu_disp.reshape(omega.size, ns * na)
+    ht = _irfft_distinct([yflat[:, i] for i in range(ns * na)] + [coll[:, j] for j in range(m)], N)
     h = np.ascontiguousarray(ht[:, :ns * na]).reshape(N, ns, na)
     h_coll = np.ascontiguousarray(ht[:, ns * na:])
     warns: list[str] = []
@@ -493,6 +516,32 @@ def solve_linear_block(model: Model, exact_all: bool = False) -> LinearBlock:
                          f"k = {aero.k_max:.4g} the last value was held. Extend the table or make DT larger")
     return LinearBlock(omega, frf, na, fdofs, ylu, yld, h, h_coll, crows, orders, kmax, warns,
                        spectra=kernel_spectra(ylu_disp, N))  # h's spectrum, for the march
+
+
+def _irfft_distinct(spectra: list[np.ndarray], N: int) -> np.ndarray:
+    """``irfft`` (N, len(spectra)) of the spectra (nf,) side by side, each distinct one transformed once.
+
+    A collocated sensor, actuator and force (the same DOF, as in the paper's section) have the same
+    column of A^-1 and so bit-identical spectra; the transform of each column does not depend on the
+    others, so the copies are the same to the last bit. Candidates are grouped by a few of their
+    values, then compared whole, bit for bit."""
+    nf = spectra[0].size if spectra else 1
+    probe = [(nf - 1) * i // 6 for i in range(7)]  # a few frequencies, ends included
+    first: dict[bytes, list[int]] = {}
+    distinct: list[np.ndarray] = []
+    where = np.empty(len(spectra), dtype=np.int64)
+    for i, sp in enumerate(spectra):
+        group = first.setdefault(sp[probe].tobytes(), [])
+        hit = next((d for d in group if distinct[d].tobytes() == sp.tobytes()), None)  # bit for bit
+        if hit is None:
+            hit = len(distinct)
+            distinct.append(sp)
+            group.append(hit)
+        where[i] = hit
+    if not distinct:
+        return np.zeros((N, 0))
+    ht = sfft.irfft(np.column_stack(distinct), n=N, axis=0)
+    return ht if len(distinct) == len(spectra) else ht[:, where]
 
 
 def _first_singular(A: np.ndarray) -> int:
