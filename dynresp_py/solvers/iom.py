@@ -338,7 +338,6 @@ def _project_rows(rows: np.ndarray, V: np.ndarray, c0: int, c1: int) -> np.ndarr
     return out
 
 
-
 @njit(cache=True, error_model="numpy")
 def _project_diagonal(rows: np.ndarray, V: np.ndarray) -> np.ndarray:  # pragma: no cover (compiled)
     """``out[f, c] = sum_j rows[c, j] V[f, j, c]`` (nf, m) for real rows (m, n) and complex V (nf, n, m):
