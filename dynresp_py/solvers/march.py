@@ -505,12 +505,12 @@ class _History:
 
     def _span(self, lo: int, hi: int) -> None:
         """March leaves lo, lo + B, ... (< hi) with the uniformly partitioned history."""
-        B, N = self.leaf, self.end
-        nb = (min(hi, N) - lo + B - 1) // B
+        B, end = self.leaf, self.end  # the leaves stop where the open loop's tail begins
+        nb = (min(hi, end) - lo + B - 1) // B
         G = self._segments(nb - 1)
         Us = np.zeros((max(nb - 1, 0), B + 1, len(self.runs), self.na), dtype=complex)
         for i in range(nb):
-            a, b = lo + i * B, min(lo + (i + 1) * B, N)
+            a, b = lo + i * B, min(lo + (i + 1) * B, end)
             if not self._live():
                 return
             if i > 0:  # the history from leaves 0..i-1 of the span: G_i .. G_1 against U_0 .. U_(i-1)
