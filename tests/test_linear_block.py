@@ -78,6 +78,60 @@ def test_block_kernel_reports_a_singular_matrix() -> None:
         iom.solve_linear_block(m)
 
 
+@pytest.mark.parametrize("n,m,nt,complex_b", [(1, 1, 0, False), (2, 2, 4, True), (5, 3, 3, True), (18, 2, 8, False)],
+                         ids=["1-mode-no-aero", "2-modes-table", "5-modes-complex", "18-modes-strips"])
+def test_lane_solves_against_numpy_and_the_one_system_solve(n: int, m: int, nt: int, complex_b: bool) -> None:
+    """The block kernel (frequencies side by side, ``dense.lu_solve_lanes``) on random systems,
+    over a count of frequencies that leaves the last batch short and with coefficients that are
+    exactly 0 (a table's knots): against numpy.linalg.solve of the stack assembled here, to the
+    rounding of the elimination (1e-12 of |X|, cond ~1e3); and each frequency equal to the
+    one-system ``dense.lu_solve`` of the same matrix (the same operations: the same values)."""
+    from dynresp_py.solvers.dense import lu_solve
+
+    rng = np.random.default_rng(n * 100 + m)
+    nf = 2 * iom._lanes(n, m) + 7
+    omega = np.sort(rng.uniform(0.0, 300.0, nf))
+    GM = np.eye(n) + 0.05 * rng.normal(size=(n, n))
+    GK = np.diag(rng.uniform(1e2, 1e5, n)) + rng.normal(size=(n, n))
+    GC = 0.1 * rng.normal(size=(n, n))
+    GK[0, 0] = 0.0  # a row whose diagonal vanishes at omega = 0 (the rigid mode's pivot moves)
+    coef = (rng.normal(size=(nf, nt)) + 1j * rng.normal(size=(nf, nt))) * (rng.random((nf, nt)) > 0.3)
+    idx = rng.integers(0, 6, size=(nf, nt))
+    B = rng.normal(size=(6, n, n)) + (1j * rng.normal(size=(6, n, n)) if complex_b else 0.0)
+    Bre, Bim = np.ascontiguousarray(B.real), (np.ascontiguousarray(B.imag) if complex_b else np.zeros((0, n, n)))
+    q, rhs = 30.0, rng.normal(size=(n, m))
+    A = -(omega**2)[:, None, None] * GM + 1j * omega[:, None, None] * GC + GK
+    for t in range(nt):
+        A -= q * coef[:, t, None, None] * B[idx[:, t]]
+    X = np.empty((nf, n, m), dtype=complex)
+    assert iom._solve_stack(omega, GM, GC, GK, coef, idx, Bre, Bim, q, rhs, X, iom._lanes(n, m)) == -1
+    ref = np.linalg.solve(A, np.broadcast_to(rhs.astype(complex), (nf, n, m)))
+    assert np.abs(X - ref).max() < 1e-12 * np.abs(ref).max()
+    lanes = iom._lanes(n, m)
+    Ar, Ai = np.empty((n, n + m, lanes)), np.empty((n, n + m, lanes))
+    for f0 in range(0, nf, lanes):  # each lane's [A | rhs] as the kernel fills it, solved alone
+        L = iom._fill_lanes(omega, f0, GM, GC, GK, coef, idx, Bre, Bim, q, rhs, Ar, Ai)
+        for f in range(L):
+            x = np.empty((n, m), dtype=complex)
+            assert lu_solve(np.ascontiguousarray(Ar[:, :, f]), np.ascontiguousarray(Ai[:, :, f]), x)
+            np.testing.assert_array_equal(X[f0 + f], x)
+
+
+def test_lane_solve_reports_the_first_singular_frequency() -> None:
+    """A system that is exactly singular at one frequency of the second batch (the others regular):
+    the kernel returns that frequency's index, not an earlier or later one."""
+    n, m = 2, 1
+    lanes = iom._lanes(n, m)
+    nf = 2 * lanes + 3
+    omega = np.arange(nf, dtype=float)
+    bad = lanes + 5
+    GM, GC, GK = np.eye(n), np.zeros((n, n)), np.diag([float(bad) ** 2, 4.0 * bad**2])  # A = K - w^2 M: 0 at w = bad
+    X = np.empty((nf, n, m), dtype=complex)
+    none = (np.zeros((nf, 0), dtype=complex), np.zeros((nf, 0), dtype=np.int64), np.zeros((0, n, n)),
+            np.zeros((0, n, n)))
+    assert iom._solve_stack(omega, GM, GC, GK, *none, 0.0, np.ones((n, m)), X, lanes) == bad
+
+
 def _section_strips(m: mm.Model) -> StripAero:
     """Theodorsen's strip of the section deck (b = 0.5 m, a = -0.2, unit width; PHI of the deck)."""
     st = m.structure

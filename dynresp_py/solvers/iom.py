@@ -38,7 +38,7 @@ from ..model.model import Model
 from ..nonlinear.elements import apply_preloads, compile_graph, reset_users
 from ..result import Result
 from . import diagnostics
-from .dense import lu_solve
+from .dense import lu_solve_lanes
 from .march import kernel_spectra, march, march_batch
 
 CHUNK_BYTES = 64 * 2**20
@@ -143,64 +143,89 @@ INTERP_POINTS = 8
 2^8 = 256x per halving of the spacing where the responses are smooth."""
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def _fill_matrix(w: float, f: int, GM: np.ndarray, GC: np.ndarray, GK: np.ndarray, coef: np.ndarray,
-                 idx: np.ndarray, Bre: np.ndarray, Bim: np.ndarray, q: float, rhs: np.ndarray,
-                 Ar: np.ndarray, Ai: np.ndarray) -> None:  # pragma: no cover (compiled)
-    """[A(i w) | rhs] into its real and imaginary parts Ar, Ai (n, n + m): A = -w^2 GM + i w GC + GK
-    - q sum_t coef[f, t] (Bre + i Bim)[idx[f, t]] (``Bim`` with 0 matrices when B is real)."""
-    n = GM.shape[0]
-    m = rhs.shape[1]
-    w2 = w * w
+LANES_BYTES = 4 * 2**20
+"""The linear block solves up to ``LANES`` frequencies side by side (:func:`.dense.lu_solve_lanes`),
+fewer where their systems would hold more than this many bytes (measured: 64 lanes fastest from 2
+to 50 modes, 16 at 100)."""
+LANES = 64
+
+
+def _lanes(n: int, m: int) -> int:
+    """How many frequencies the kernel solves side by side for n modes and m right-hand sides."""
+    return max(4, min(LANES, LANES_BYTES // (16 * n * (n + m))))
+
+
+@njit(cache=True, error_model="numpy")
+def _fill_lanes(omega: np.ndarray, f0: int, GM: np.ndarray, GC: np.ndarray, GK: np.ndarray, coef: np.ndarray,
+                idx: np.ndarray, Bre: np.ndarray, Bim: np.ndarray, q: float, rhs: np.ndarray, Ar: np.ndarray,
+                Ai: np.ndarray) -> int:  # pragma: no cover (compiled)
+    """[A(i omega_f) | rhs] of frequencies f0, f0 + 1, .. side by side in the lanes of Ar + i Ai
+    (n, n + m, F): A = -w^2 GM + i w GC + GK - q sum_t coef[f, t] (Bre + i Bim)[idx[f, t]] (``Bim``
+    with 0 matrices when B is real). Returns the number of lanes filled (F, or fewer at the end)."""
+    n, nw, F = Ar.shape
+    m = nw - n
+    L = min(F, omega.size - f0)
     for i in range(n):
         for j in range(n):
-            Ar[i, j] = GK[i, j] - w2 * GM[i, j]
-            Ai[i, j] = w * GC[i, j]
+            gk, gm, gc = GK[i, j], GM[i, j], GC[i, j]
+            for f in range(L):
+                w = omega[f0 + f]
+                Ar[i, j, f] = gk - w * w * gm
+                Ai[i, j, f] = w * gc
         for j in range(m):
-            Ar[i, n + j] = rhs[i, j]
-            Ai[i, n + j] = 0.0
+            for f in range(L):
+                Ar[i, n + j, f] = rhs[i, j]
+                Ai[i, n + j, f] = 0.0
     has_im = Bim.shape[0] > 0
+    cr = np.empty(L)
+    ci = np.empty(L)
+    b = np.empty(L, dtype=np.int64)
     for t in range(coef.shape[1]):
-        cf = q * coef[f, t]
-        cr = cf.real
-        ci = cf.imag
-        if cr != 0.0 or ci != 0.0:
-            b = idx[f, t]
-            if has_im:
-                for i in range(n):
-                    for j in range(n):
-                        br = Bre[b, i, j]
-                        bi = Bim[b, i, j]
-                        Ar[i, j] -= cr * br - ci * bi
-                        Ai[i, j] -= cr * bi + ci * br
-            else:
-                for i in range(n):
-                    for j in range(n):
-                        br = Bre[b, i, j]
-                        Ar[i, j] -= cr * br
-                        Ai[i, j] -= ci * br
+        for f in range(L):
+            cf = q * coef[f0 + f, t]
+            cr[f] = cf.real
+            ci[f] = cf.imag
+            b[f] = idx[f0 + f, t]
+        for i in range(n):
+            for j in range(n):
+                if has_im:
+                    for f in range(L):
+                        br = Bre[b[f], i, j]
+                        bi = Bim[b[f], i, j]
+                        Ar[i, j, f] -= cr[f] * br - ci[f] * bi
+                        Ai[i, j, f] -= cr[f] * bi + ci[f] * br
+                else:
+                    for f in range(L):
+                        br = Bre[b[f], i, j]
+                        Ar[i, j, f] -= cr[f] * br
+                        Ai[i, j, f] -= ci[f] * br
+    return L
 
 
 @njit(cache=True, error_model="numpy")
 def _solve_stack(omega: np.ndarray, GM: np.ndarray, GC: np.ndarray, GK: np.ndarray, coef: np.ndarray,
                  idx: np.ndarray, Bre: np.ndarray, Bim: np.ndarray, q: float, rhs: np.ndarray,
-                 X: np.ndarray) -> int:  # pragma: no cover (compiled)
+                 X: np.ndarray, lanes: int) -> int:  # pragma: no cover (compiled)
     """X[f] = A(i omega_f)^-1 rhs with A = -omega^2 GM + i omega GC + GK - q sum_j coef[f, j] B[idx[f, j]]
     (the aerodynamic terms of :func:`dynresp_py.aero.base.q_terms`; coef has 0 columns without
-    aerodynamics), B = Bre + i Bim (``Bim`` with 0 matrices when B is real, as for strips), one
-    small matrix at a time (no (nf, n, n) temporaries): :func:`_fill_matrix`, :func:`.dense.lu_solve`.
+    aerodynamics), B = Bre + i Bim (``Bim`` with 0 matrices when B is real, as for strips), ``lanes``
+    frequencies at a time (no (nf, n, n) temporaries): :func:`_fill_lanes`, :func:`.dense.lu_solve_lanes`.
     Returns the index of the first A that is exactly singular or whose solution is not finite, or -1."""
     n, m = rhs.shape
-    Ar = np.empty((n, n + m))
-    Ai = np.empty((n, n + m))
-    for f in range(omega.size):
-        _fill_matrix(omega[f], f, GM, GC, GK, coef, idx, Bre, Bim, q, rhs, Ar, Ai)
-        if not lu_solve(Ar, Ai, X[f]):
-            return f
-        for i in range(n):
-            for j in range(m):
-                if not (np.isfinite(X[f, i, j].real) and np.isfinite(X[f, i, j].imag)):
-                    return f
+    Ar = np.empty((n, n + m, lanes))
+    Ai = np.empty((n, n + m, lanes))
+    Xr = np.empty((n, m, lanes))
+    Xi = np.empty((n, m, lanes))
+    for f0 in range(0, omega.size, lanes):
+        L = _fill_lanes(omega, f0, GM, GC, GK, coef, idx, Bre, Bim, q, rhs, Ar, Ai)
+        bad = lu_solve_lanes(Ar, Ai, L, Xr, Xi)
+        for f in range(L):
+            for i in range(n):
+                for j in range(m):
+                    xr, xi = Xr[i, j, f], Xi[i, j, f]
+                    if (f == bad or not (np.isfinite(xr) and np.isfinite(xi))):
+                        return f0 + f
+                    X[f0 + f, i, j] = complex(xr, xi)
     return -1
 
 
@@ -235,6 +260,7 @@ class _Solver:
         self.aero = model.aero if (model.aero is not None and self.q > 0.0) else None
         self.n = st.n
         self.chunk = max(16, int(CHUNK_BYTES // (16 * self.n * self.n)))
+        self.lanes = _lanes(self.n, self.rhs.shape[1])  # at most: a short call allocates fewer
         self.count = 0
 
     def __call__(self, idx: np.ndarray) -> np.ndarray:
@@ -252,7 +278,8 @@ class _Solver:
             Bre, Bim = _split_terms(B)
             out = X[i0:i0 + sel.size]  # a contiguous view: the kernel writes there
             bad = _solve_stack(om, self.GM, self.GC, self.GK, np.ascontiguousarray(c, dtype=complex),
-                               np.ascontiguousarray(ti, dtype=np.int64), Bre, Bim, self.q, self.rhs, out)
+                               np.ascontiguousarray(ti, dtype=np.int64), Bre, Bim, self.q, self.rhs, out,
+                               max(1, min(self.lanes, sel.size)))
             if bad >= 0:
                 raise NumericalCheckError(
                     f"the linear block A(i omega) is singular at {om[bad] / (2 * np.pi):.4g} Hz"
