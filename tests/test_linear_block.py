@@ -130,6 +130,14 @@ def test_lane_solve_reports_the_first_singular_frequency() -> None:
     none = (np.zeros((nf, 0), dtype=complex), np.zeros((nf, 0), dtype=np.int64), np.zeros((0, n, n)),
             np.zeros((0, n, n)))
     assert iom._solve_stack(omega, GM, GC, GK, *none, 0.0, np.ones((n, m)), X, lanes) == bad
+    # within one batch, the first singular lane is reported, though a later one fails at an earlier column
+    from dynresp_py.solvers.dense import lu_solve_lanes
+
+    Ar = np.zeros((2, 3, 8))
+    Ar[0, 0], Ar[1, 1], Ar[:, 2] = 1.0, 1.0, 1.0  # identities
+    Ar[:, :2, 2] = 1.0  # lane 2: [[1, 1], [1, 1]], singular at the second column
+    Ar[:, :2, 5] = 0.0  # lane 5: zero, singular at the first
+    assert lu_solve_lanes(Ar, np.zeros_like(Ar), 8, np.empty((2, 1, 8)), np.empty((2, 1, 8))) == 2
 
 
 def _section_strips(m: mm.Model) -> StripAero:

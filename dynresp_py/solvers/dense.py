@@ -7,9 +7,9 @@ stiff loops); these systems are a few unknowns each, and the elimination below i
 one (partial pivoting on the largest modulus). :func:`lu_solve_lanes` does the same operations, in
 the same order, on a batch of systems whose entries lie side by side (the lanes): each arithmetic
 step is one contiguous loop over the batch, which the compiler vectorizes and whose independent
-lanes hide the latency of a small system's dependent chain (measured on the 2-mode section: the
-linear block's solves 1.6x to 1.9x faster; the 18-mode fin 1.3x to 1.5x). Each lane's result is
-the one-system result to the last bit (but for the sign of a zero).
+lanes hide the latency of a small system's dependent chain (measured: the 2-mode section's solves
+1.7x faster, the 18-mode fin's 1.0x to 1.2x, random systems of 18 to 100 modes 1.3x to 1.8x). Each
+lane's result is the one-system result to the last bit (but for the sign of a zero).
 
 Layer 5 (tests/test_layers.py): imported within ``solvers``.
 """
@@ -94,7 +94,7 @@ def lu_solve_lanes(Ar: np.ndarray, Ai: np.ndarray, L: int, Xr: np.ndarray, Xi: n
                     piv[f] = r
         for f in range(L):
             if not big[f] > 0.0:
-                if bad < 0:
+                if bad < 0 or f < bad:
                     bad = f
                 big[f] = 1.0  # the lane goes on finite; it is reported
             p = piv[f]
