@@ -223,7 +223,7 @@ def _solve_stack(omega: np.ndarray, GM: np.ndarray, GC: np.ndarray, GK: np.ndarr
             for i in range(n):
                 for j in range(m):
                     xr, xi = Xr[i, j, f], Xi[i, j, f]
-                    if (f == bad or not (np.isfinite(xr) and np.isfinite(xi))):
+                    if f == bad or not (np.isfinite(xr) and np.isfinite(xi)):
                         return f0 + f
                     X[f0 + f, i, j] = complex(xr, xi)
     return -1
