@@ -393,10 +393,15 @@ class _Fit:
     need: float = math.nan
 
 
+def _between(time: np.ndarray, t0: float, t1: float) -> slice:
+    """The samples with t0 <= time < t1 of an increasing ``time``, as a slice (a view, no mask)."""
+    return slice(int(np.searchsorted(time, t0, side="left")), int(np.searchsorted(time, t1, side="left")))
+
+
 def _zone_of(s: np.ndarray, time: np.ndarray, t_start: float, zone_end: float,
              peak: float | None) -> _Zone | None:
     """The signal over [t_start, zone_end) with its frequency and envelope (None: < 8 samples)."""
-    sel = (time >= t_start) & (time < zone_end)
+    sel = _between(time, t_start, zone_end)
     t = time[sel]
     x = np.asarray(s, dtype=float)[sel]
     if x.size < 8:
@@ -680,18 +685,19 @@ def verdicts(model: Any, signals: dict[str, np.ndarray], time: np.ndarray,
     names = [s.name for s in model.graph.sensors] or list(signals)[:1]
     t_force = max((f.t_end for f in model.forces), default=time[0])
     t_a = t_force if t_force < zone_end else time[0]
-    if int(np.sum((time >= t_a) & (time < zone_end))) < 8:
+    sel = _between(time, t_a, zone_end)
+    if sel.stop - sel.start < 8:
         t_a = time[0]
-    zone = time < zone_end
+        sel = _between(time, t_a, zone_end)
+    zone = _between(time, -np.inf, zone_end)
     per: dict[str, dict[str, Any]] = {}
     best = "decaying"
     texts = []
     for name in names:
         sig = signals[name]
-        peak = float(np.max(np.abs(sig[zone]))) if zone.any() else 0.0
+        peak = float(np.max(np.abs(sig[zone]))) if zone.stop > 0 else 0.0
         v = sensor_verdict(sig, time, t_a, zone_end, peak)
-        sel = (time >= t_a) & (time < zone_end)
-        tail = sig[sel][-max(1, int(sel.sum()) // 8):]
+        tail = sig[sel][-max(1, (sel.stop - sel.start) // 8):]
         rest = float(np.mean(tail)) if tail.size else 0.0
         text = f"{name}: {v['status']}, {v['reason']}"
         if v["status"] == "decaying" and abs(rest) > 0.01 * peak:
