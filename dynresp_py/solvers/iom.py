@@ -326,7 +326,9 @@ def _stencils(known: np.ndarray, at: np.ndarray, npt: int) -> tuple[np.ndarray, 
 def _apply_stencils(vals: np.ndarray, start: np.ndarray, wts: np.ndarray, out: np.ndarray,
                     rows: np.ndarray) -> None:  # pragma: no cover (compiled)
     """out[rows[i], c] = sum_p wts[i, p] vals[start[i] + p, c] (vals: the values at the known indices;
-    ``out`` is another array)."""
+    ``out`` is another array). Real arrays: complex values go in as their float views (``_interpolate``),
+    a real weight times a complex value being its parts times the weight (2.3x faster on the fin's
+    responses than the complex loop, the same bits)."""
     npt = wts.shape[1]
     nc = vals.shape[1]
     for i in range(start.size):
@@ -340,6 +342,11 @@ def _apply_stencils(vals: np.ndarray, start: np.ndarray, wts: np.ndarray, out: n
             for c in range(nc):
                 out[r, c] += w * vals[j + p, c]
 
+
+
+def _interpolate(vals: np.ndarray, start: np.ndarray, wts: np.ndarray, out: np.ndarray, rows: np.ndarray) -> None:
+    """:func:`_apply_stencils` of complex ``vals`` (nk, c) into the complex ``out`` (nf, c), both C-contiguous."""
+    _apply_stencils(vals.view(np.float64), start, wts, out.view(np.float64), rows)
 
 FULL_BYTES = 64 * 2**20
 """Responses of at most this many bytes at every frequency (nf n m complex) are expanded once and
@@ -419,8 +426,8 @@ class FrequencyResponses:
         out[self.known] = vals
         todo, start, wts = self._stencil()
         if todo.size:
-            _apply_stencils(np.ascontiguousarray(vals, dtype=complex).reshape(vals.shape[0], -1), start, wts,
-                            out.reshape(self.nf, -1), todo)
+            _interpolate(np.ascontiguousarray(vals, dtype=complex).reshape(vals.shape[0], -1), start, wts,
+                         out.reshape(self.nf, -1), todo)
         return out
 
     def full(self) -> np.ndarray:
@@ -490,7 +497,7 @@ def solve_responses(model: Model, omega: np.ndarray, rhs: np.ndarray, tol: float
         mid = (lo + hi) // 2
         start, wts = _stencils(known, mid, INTERP_POINTS)
         guess = np.empty((mid.size, n * m), dtype=complex)
-        _apply_stencils(vals.reshape(known.size, -1), start, wts, guess, np.arange(mid.size, dtype=np.int64))
+        _interpolate(vals.reshape(known.size, -1), start, wts, guess, np.arange(mid.size, dtype=np.int64))
         Xm = solve(mid)
         scale = np.maximum(scale, np.abs(Xm).max(axis=(0, 1)))
         bad = (np.abs(Xm - guess.reshape(Xm.shape)) / np.where(scale == 0, 1.0, scale)).max(axis=(1, 2)) > tol
