@@ -343,10 +343,10 @@ def _apply_stencils(vals: np.ndarray, start: np.ndarray, wts: np.ndarray, out: n
                 out[r, c] += w * vals[j + p, c]
 
 
-
 def _interpolate(vals: np.ndarray, start: np.ndarray, wts: np.ndarray, out: np.ndarray, rows: np.ndarray) -> None:
     """:func:`_apply_stencils` of complex ``vals`` (nk, c) into the complex ``out`` (nf, c), both C-contiguous."""
     _apply_stencils(vals.view(np.float64), start, wts, out.view(np.float64), rows)
+
 
 FULL_BYTES = 64 * 2**20
 """Responses of at most this many bytes at every frequency (nf n m complex) are expanded once and
