@@ -146,7 +146,7 @@ INTERP_POINTS = 8
 LANES_BYTES = 4 * 2**20
 """The linear block solves up to ``LANES`` frequencies side by side (:func:`.dense.lu_solve_lanes`),
 fewer where their systems would hold more than this many bytes (measured: 64 lanes fastest from 2
-to 50 modes, 16 at 100)."""
+to 50 modes; at 100, where this gives 25, 16 and 32 were equally fast)."""
 LANES = 64
 
 
