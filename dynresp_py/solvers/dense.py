@@ -8,7 +8,7 @@ one (partial pivoting on the largest modulus). :func:`lu_solve_lanes` does the s
 the same order, on a batch of systems whose entries lie side by side (the lanes): each arithmetic
 step is one contiguous loop over the batch, which the compiler vectorizes and whose independent
 lanes hide the latency of a small system's dependent chain (measured: the 2-mode section's solves
-1.7x faster, the 18-mode fin's 1.0x to 1.2x, random systems of 18 to 100 modes 1.3x to 1.8x). Each
+1.7x faster, the 18-mode fin's 1.0x to 1.2x, random systems of 18 to 200 modes 1.3x to 1.9x). Each
 lane's result is the one-system result to the last bit (but for the sign of a zero).
 
 Layer 5 (tests/test_layers.py): imported within ``solvers``.

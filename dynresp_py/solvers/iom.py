@@ -143,10 +143,10 @@ INTERP_POINTS = 8
 2^8 = 256x per halving of the spacing where the responses are smooth."""
 
 
-LANES_BYTES = 4 * 2**20
+LANES_BYTES = 64 * 2**20
 """The linear block solves up to ``LANES`` frequencies side by side (:func:`.dense.lu_solve_lanes`),
-fewer where their systems would hold more than this many bytes (measured: 64 lanes fastest from 2
-to 50 modes; at 100, where this gives 25, 16 and 32 were equally fast)."""
+fewer where their systems would hold more than this many bytes (measured on random systems: 64
+lanes fastest from 2 to 200 modes, 1.3x to 1.9x the one-at-a-time solve; the cap gives 16 at 500)."""
 LANES = 64
 
 
