@@ -193,7 +193,7 @@ def test_two_channel_batch_equals_brute_force(tmp_path: Path, leaf: int) -> None
 
 def test_two_channel_stiff_direct_term_equals_brute_force(tmp_path: Path) -> None:
     """A direct term that makes the step's fixed point diverge (c h[0] has a spectral radius of 3):
-    the step switches to Newton with the two-by-two Jacobian (``dense.lu_solve``) and the march
+    the step switches to Newton with the two-by-two Jacobian (``dense.lu_solve_lanes``) and the march
     still equals the O(N^2) sum."""
     model, t, h, rng = _two_channel(tmp_path, 1500, 5, 0.2)
     h[0] = np.linalg.solve(C2, -3.0 * np.eye(2))  # C2 h[0] = -3 I: the fixed point would diverge

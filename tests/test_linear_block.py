@@ -13,6 +13,7 @@ from dynresp_py.aero.qtable import TabulatedAero
 from dynresp_py.aero.theodorsen import Strip, StripAero
 from dynresp_py.model import model as mm
 from dynresp_py.solvers import iom
+from dynresp_py.solvers.dense import lu_solve_lanes
 
 ROOT = Path(__file__).resolve().parents[1]
 FIN = ROOT / "decks" / "missile_fin" / "fin_softening.dat"
@@ -84,10 +85,8 @@ def test_lane_solves_against_numpy_and_the_one_system_solve(n: int, m: int, nt: 
     """The block kernel (frequencies side by side, ``dense.lu_solve_lanes``) on random systems,
     over a count of frequencies that leaves the last batch short and with coefficients that are
     exactly 0 (a table's knots): against numpy.linalg.solve of the stack assembled here, to the
-    rounding of the elimination (1e-12 of |X|, cond ~1e3); and each frequency equal to the
-    one-system ``dense.lu_solve`` of the same matrix (the same operations: the same values)."""
-    from dynresp_py.solvers.dense import lu_solve
-
+    rounding of the elimination (1e-12 of |X|, cond ~1e3); and each frequency equal to its system
+    solved alone in one lane (a lane does not depend on the others: the same values)."""
     rng = np.random.default_rng(n * 100 + m)
     nf = 2 * iom._lanes(n, m) + 7
     omega = np.sort(rng.uniform(0.0, 300.0, nf))
@@ -112,9 +111,9 @@ def test_lane_solves_against_numpy_and_the_one_system_solve(n: int, m: int, nt: 
     for f0 in range(0, nf, lanes):  # each lane's [A | rhs] as the kernel fills it, solved alone
         L = iom._fill_lanes(omega, f0, GM, GC, GK, coef, idx, Bre, Bim, q, rhs, Ar, Ai)
         for f in range(L):
-            x = np.empty((n, m), dtype=complex)
-            assert lu_solve(np.ascontiguousarray(Ar[:, :, f]), np.ascontiguousarray(Ai[:, :, f]), x)
-            np.testing.assert_array_equal(X[f0 + f], x)
+            xr, xi = np.empty((n, m, 1)), np.empty((n, m, 1))
+            assert lu_solve_lanes(Ar[:, :, f:f + 1].copy(), Ai[:, :, f:f + 1].copy(), 1, xr, xi) == -1
+            np.testing.assert_array_equal(X[f0 + f], xr[:, :, 0] + 1j * xi[:, :, 0])
 
 
 def test_lane_solve_reports_the_first_singular_frequency() -> None:
@@ -131,8 +130,6 @@ def test_lane_solve_reports_the_first_singular_frequency() -> None:
             np.zeros((0, n, n)))
     assert iom._solve_stack(omega, GM, GC, GK, *none, 0.0, np.ones((n, m)), X, lanes) == bad
     # within one batch, the first singular lane is reported, though a later one fails at an earlier column
-    from dynresp_py.solvers.dense import lu_solve_lanes
-
     Ar = np.zeros((2, 3, 8))
     Ar[0, 0], Ar[1, 1], Ar[:, 2] = 1.0, 1.0, 1.0  # identities
     Ar[:, :2, 2] = 1.0  # lane 2: [[1, 1], [1, 1]], singular at the second column

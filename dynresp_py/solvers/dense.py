@@ -1,15 +1,15 @@
-"""Small dense solves for the compiled kernels: one system (the march's Newton steps) or a batch of
-systems side by side (the linear block's frequencies).
+"""Small dense solves for the compiled kernels: a batch of systems side by side (the linear block's
+frequencies), or one system in one lane (the march's Newton steps).
 
 numba's ``np.linalg.solve`` calls LAPACK, but compiling it into a kernel costs about 11 s at every
 fresh install (measured: most of the march kernel's first compilation, for a branch taken only by
 stiff loops); these systems are a few unknowns each, and the elimination below is the textbook
-one (partial pivoting on the largest modulus). :func:`lu_solve_lanes` does the same operations, in
-the same order, on a batch of systems whose entries lie side by side (the lanes): each arithmetic
-step is one contiguous loop over the batch, which the compiler vectorizes and whose independent
-lanes hide the latency of a small system's dependent chain (measured: the 2-mode section's solves
-1.7x faster, the 18-mode fin's 1.0x to 1.2x, random systems of 18 to 200 modes 1.3x to 1.9x). Each
-lane's result is the one-system result to the last bit (but for the sign of a zero).
+one (partial pivoting on the largest |a|^2 of the column, the back substitution in real
+arithmetic). The systems' entries lie side by side (the lanes): each arithmetic step is one
+contiguous loop over the batch, which the compiler vectorizes and whose independent lanes hide the
+latency of a small system's dependent chain (measured against one system at a time with the same
+operations: the 2-mode section's solves 1.7x faster, the 18-mode fin's 1.0x to 1.2x, random systems
+of 18 to 200 modes 1.3x to 1.9x). A lane's result does not depend on the other lanes.
 
 Layer 5 (tests/test_layers.py): imported within ``solvers``.
 """
@@ -21,61 +21,11 @@ from numba import njit
 
 
 @njit(cache=True, error_model="numpy")
-def lu_solve(Ar: np.ndarray, Ai: np.ndarray, x: np.ndarray) -> bool:  # pragma: no cover (compiled)
-    """x (n, m) = A^-1 rhs for [A | rhs] = Ar + i Ai (n, n + m), overwritten: LU with partial pivoting
-    (the largest |a|^2 of the column), every row operation a contiguous real loop, the back
-    substitution in real arithmetic. False when A is exactly singular."""
-    n, m = x.shape
-    nw = n + m
-    for c in range(n):
-        p = c
-        big = Ar[c, c] ** 2 + Ai[c, c] ** 2
-        for r in range(c + 1, n):
-            a = Ar[r, c] ** 2 + Ai[r, c] ** 2
-            if a > big:
-                big = a
-                p = r
-        if not big > 0.0:
-            return False
-        if p != c:
-            for j in range(c, nw):
-                t = Ar[c, j]
-                Ar[c, j] = Ar[p, j]
-                Ar[p, j] = t
-                t = Ai[c, j]
-                Ai[c, j] = Ai[p, j]
-                Ai[p, j] = t
-        pr = Ar[c, c] / big  # 1 / pivot
-        pi = -Ai[c, c] / big
-        for r in range(c + 1, n):
-            lr = Ar[r, c] * pr - Ai[r, c] * pi
-            li = Ar[r, c] * pi + Ai[r, c] * pr
-            if lr != 0.0 or li != 0.0:
-                for j in range(c + 1, nw):
-                    Ar[r, j] -= lr * Ar[c, j] - li * Ai[c, j]
-                    Ai[r, j] -= lr * Ai[c, j] + li * Ar[c, j]
-    for j in range(m):
-        for i in range(n - 1, -1, -1):
-            ar = Ar[i, n + j]
-            ai = Ai[i, n + j]
-            for kk in range(i + 1, n):
-                xr = x[kk, j].real
-                xi = x[kk, j].imag
-                ar -= Ar[i, kk] * xr - Ai[i, kk] * xi
-                ai -= Ar[i, kk] * xi + Ai[i, kk] * xr
-            dr = Ar[i, i]
-            di = Ai[i, i]
-            den = dr * dr + di * di
-            x[i, j] = complex((ar * dr + ai * di) / den, (ai * dr - ar * di) / den)
-    return True
-
-
-@njit(cache=True, error_model="numpy")
 def lu_solve_lanes(Ar: np.ndarray, Ai: np.ndarray, L: int, Xr: np.ndarray, Xi: np.ndarray) -> int:  # pragma: no cover
     """Lane f < ``L`` of ``Xr + i Xi`` (n, m, F) = A_f^-1 rhs_f for [A_f | rhs_f] = Ar + i Ai
-    (n, n + m, F)[:, :, f], overwritten: :func:`lu_solve`'s operations lane by lane (lanes L..F-1
-    are not touched). Returns the first lane whose A is exactly singular, or -1 (that lane's X is
-    not meaningful)."""
+    (n, n + m, F)[:, :, f], overwritten, by LU with partial pivoting lane by lane (lanes L..F-1 are
+    not touched). Returns the first lane whose A is exactly singular, or -1 (that lane's X is not
+    meaningful)."""
     n, nw = Ar.shape[0], Ar.shape[1]
     big = np.empty(L)
     piv = np.empty(L, dtype=np.int64)
@@ -117,8 +67,8 @@ def lu_solve_lanes(Ar: np.ndarray, Ai: np.ndarray, L: int, Xr: np.ndarray, Xi: n
 def _eliminate_lanes(Ar: np.ndarray, Ai: np.ndarray, L: int, c: int, pr: np.ndarray,
                      pi: np.ndarray) -> None:  # pragma: no cover (compiled)
     """The rows below pivot row c minus their multiple of it, lanes 0..L-1 (1 / pivot = pr + i pi).
-    A lane whose multiplier is 0 is updated too (:func:`lu_solve` skips it): subtracting 0 times a
-    finite entry leaves it as it is."""
+    A lane whose multiplier is 0 is updated too: subtracting 0 times a finite entry leaves it as it
+    is."""
     n, nw = Ar.shape[0], Ar.shape[1]
     lr = np.empty(L)
     li = np.empty(L)
@@ -135,7 +85,7 @@ def _eliminate_lanes(Ar: np.ndarray, Ai: np.ndarray, L: int, c: int, pr: np.ndar
 @njit(cache=True, error_model="numpy")
 def _back_substitute_lanes(Ar: np.ndarray, Ai: np.ndarray, L: int, Xr: np.ndarray,
                            Xi: np.ndarray) -> None:  # pragma: no cover (compiled)
-    """X (n, m, F) from the factored [U | rhs'] of lanes 0..L-1, in :func:`lu_solve`'s order."""
+    """X (n, m, F) from the factored [U | rhs'] of lanes 0..L-1 (the last unknown first)."""
     n, nw = Ar.shape[0], Ar.shape[1]
     sr = np.empty(L)
     si = np.empty(L)

@@ -53,7 +53,7 @@ from ..nonlinear.elements import (
     eval_nodes,
     eval_nodes_inline,
 )
-from .dense import lu_solve
+from .dense import lu_solve_lanes
 
 LEAF = 1024
 """Leaf length (steps) for one sensor and one actuator; see :func:`leaf_size`."""
@@ -152,9 +152,10 @@ def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, 
     g = np.empty(na)
     gp = np.empty(na)
     res = np.empty(na)
-    jac = np.empty((na, na + 1))  # [dF/du | -F] of the Newton step, real
-    jim = np.zeros((na, na + 1))  # its imaginary part for lu_solve: 0
-    du = np.empty((na, 1), dtype=np.complex128)
+    jac = np.empty((na, na + 1, 1))  # [dF/du | -F] of the Newton step, real (one lane of lu_solve_lanes)
+    jim = np.zeros((na, na + 1, 1))  # its imaginary part: 0
+    du = np.empty((na, 1, 1))
+    dui = np.empty((na, 1, 1))
     ub = np.empty((na, hr.shape[2]))
     for n in range(l, r):
         t = time[n]
@@ -219,14 +220,14 @@ def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, 
                 _EVAL_JAC(0, K, ip, fp, ws, t)
                 for a in range(na):
                     gp[a] = ws[o_sig + ip[o_act + a]]
-                    jac[a, b] = (1.0 if a == b else 0.0) - (gp[a] - g[a]) / eps
+                    jac[a, b, 0] = (1.0 if a == b else 0.0) - (gp[a] - g[a]) / eps
             for a in range(na):
-                jac[a, na] = -res[a]
+                jac[a, na, 0] = -res[a]
                 for b in range(na + 1):
-                    jim[a, b] = 0.0
-            if lu_solve(jac, jim, du):
+                    jim[a, b, 0] = 0.0
+            if lu_solve_lanes(jac, jim, 1, du, dui) < 0:
                 for a in range(na):
-                    uk[a] += du[a, 0].real
+                    uk[a] += du[a, 0, 0]
             else:  # a singular Jacobian: a fixed-point step instead (maxit bounds the iteration)
                 for a in range(na):
                     uk[a] = g[a]
