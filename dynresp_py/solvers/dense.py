@@ -31,6 +31,8 @@ def lu_solve_lanes(Ar: np.ndarray, Ai: np.ndarray, L: int, Xr: np.ndarray, Xi: n
     piv = np.empty(L, dtype=np.int64)
     pr = np.empty(L)
     pi = np.empty(L)
+    lr = np.empty(L)  # the multipliers of a row (work space of _eliminate_lanes)
+    li = np.empty(L)
     bad = -1
     for c in range(n):
         for f in range(L):
@@ -58,20 +60,18 @@ def lu_solve_lanes(Ar: np.ndarray, Ai: np.ndarray, L: int, Xr: np.ndarray, Xi: n
                     Ai[p, j, f] = t
             pr[f] = Ar[c, c, f] / big[f]  # 1 / pivot
             pi[f] = -Ai[c, c, f] / big[f]
-        _eliminate_lanes(Ar, Ai, L, c, pr, pi)
+        _eliminate_lanes(Ar, Ai, L, c, pr, pi, lr, li)
     _back_substitute_lanes(Ar, Ai, L, Xr, Xi)
     return bad
 
 
 @njit(cache=True, error_model="numpy")
-def _eliminate_lanes(Ar: np.ndarray, Ai: np.ndarray, L: int, c: int, pr: np.ndarray,
-                     pi: np.ndarray) -> None:  # pragma: no cover (compiled)
-    """The rows below pivot row c minus their multiple of it, lanes 0..L-1 (1 / pivot = pr + i pi).
-    A lane whose multiplier is 0 is updated too: subtracting 0 times a finite entry leaves it as it
-    is."""
+def _eliminate_lanes(Ar: np.ndarray, Ai: np.ndarray, L: int, c: int, pr: np.ndarray, pi: np.ndarray,
+                     lr: np.ndarray, li: np.ndarray) -> None:  # pragma: no cover (compiled)
+    """The rows below pivot row c minus their multiple of it, lanes 0..L-1 (1 / pivot = pr + i pi;
+    ``lr + i li`` (L,) the work space of a row's multipliers). A lane whose multiplier is 0 is
+    updated too: subtracting 0 times a finite entry leaves it as it is."""
     n, nw = Ar.shape[0], Ar.shape[1]
-    lr = np.empty(L)
-    li = np.empty(L)
     for r in range(c + 1, n):
         for f in range(L):
             lr[f] = Ar[r, c, f] * pr[f] - Ai[r, c, f] * pi[f]

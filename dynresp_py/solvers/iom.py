@@ -165,13 +165,17 @@ def _fill_lanes(omega: np.ndarray, f0: int, GM: np.ndarray, GC: np.ndarray, GK: 
     n, nw, F = Ar.shape
     m = nw - n
     L = min(F, omega.size - f0)
+    w = np.empty(L)
+    w2 = np.empty(L)
+    for f in range(L):
+        w[f] = omega[f0 + f]
+        w2[f] = w[f] * w[f]
     for i in range(n):
         for j in range(n):
             gk, gm, gc = GK[i, j], GM[i, j], GC[i, j]
             for f in range(L):
-                w = omega[f0 + f]
-                Ar[i, j, f] = gk - w * w * gm
-                Ai[i, j, f] = w * gc
+                Ar[i, j, f] = gk - w2[f] * gm
+                Ai[i, j, f] = w[f] * gc
         for j in range(m):
             for f in range(L):
                 Ar[i, n + j, f] = rhs[i, j]
