@@ -8,7 +8,10 @@
    process per checkout (each imports its own ``dynresp_py``); the children alternate so a load on
    the shared machine hits both alike. Goal: >= 4x faster than the base commit. Printed beside: the
    largest relative difference of the sensor signals and the modal response between the two.
-2. With ``--sweep``: ``dynresp sweep`` of the paper's study (``decks/missile_fin/study.yaml``, the
+2. The same for the 8000-step softening section (``decks/section/section_softening.dat`` with
+   TIMEF.1.TWF = 8 s, the case of ``bench_iom.py`` [1]). Goal: >= 4x faster than the base commit
+   (which the issue put as 40x against LSODA).
+3. With ``--sweep``: ``dynresp sweep`` of the paper's study (``decks/missile_fin/study.yaml``, the
    deck folder copied to a temporary folder for each checkout), wall time of each and the largest
    difference of the boundaries (goal: under a third of the base's wall time, boundaries equal
    within the study's ``tol``).
@@ -34,7 +37,7 @@ import json, sys, time
 sys.path.insert(0, {root!r})
 import numpy as np
 import dynresp_py as dr
-d = dr.load_deck({deck!r}, {{"AERO.V": 140.0}})
+d = dr.load_deck({deck!r}, {over!r})
 res = dr.run(d)
 best = float("inf")
 for _ in range({repeats}):
@@ -46,7 +49,7 @@ stop = getattr(res, "stop_index", -1)
 # the inputs are 0, while a run to the end of the window carries the diverged tail, whose circular
 # wrap-round in the frequency-domain rebuild changes xi from t = 0 on
 try:
-    cmp = dr.run(dr.load_deck({deck!r}, {{"AERO.V": 140.0, "TIMEF.1.DIVLIM": 1e300}}))
+    cmp = dr.run(dr.load_deck({deck!r}, {{**{over!r}, "TIMEF.1.DIVLIM": 1e300}}))
 except Exception:
     cmp = res
 np.savez({out!r}, xi=cmp.xi, **{{"s_" + k: v for k, v in cmp.signals.items()}})
@@ -60,32 +63,40 @@ def child_env() -> dict[str, str]:
     return env
 
 
-def time_fin(tree: Path, out: str, repeats: int) -> dict:
-    deck = str(tree / "decks" / "missile_fin" / "fin_softening.dat")
-    code = CHILD.format(root=str(tree), deck=deck, out=out, repeats=repeats)
+CASES = {
+    "fin": ("decks/missile_fin/fin_softening.dat", {"AERO.V": 140.0}, "missile fin, 7500 steps"),
+    "section": ("decks/section/section_softening.dat", {"TIMEF.1.TWF": 8.0}, "softening section, 8000 steps"),
+}
+
+
+def time_case(tree: Path, case: str, out: str, repeats: int) -> dict:
+    rel, over, _ = CASES[case]
+    code = CHILD.format(root=str(tree), deck=str(tree / rel), over=over, out=out, repeats=repeats)
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=child_env(), check=False)
     if r.returncode:
-        raise SystemExit(f"the fin run failed in {tree}:\n{r.stderr[-2000:]}")
+        raise SystemExit(f"the {case} run failed in {tree}:\n{r.stderr[-2000:]}")
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 
-def bench_fin(base: Path, rounds: int, repeats: int) -> None:
+def bench_case(label: str, case: str, base: Path, rounds: int, repeats: int) -> None:
     import numpy as np
 
     with tempfile.TemporaryDirectory() as d:
         here, there = os.path.join(d, "here.npz"), os.path.join(d, "base.npz")
-        t_new, t_old = float("inf"), float("inf")
+        t_new, t_old, ratios = float("inf"), float("inf"), []
         for _ in range(rounds):
-            t_old = min(t_old, time_fin(base, there, repeats)["best"])
-            got = time_fin(ROOT, here, repeats)
-            t_new = min(t_new, got["best"])
+            old = time_case(base, case, there, repeats)["best"]
+            got = time_case(ROOT, case, here, repeats)
+            t_old, t_new = min(t_old, old), min(t_new, got["best"])
+            ratios.append(old / got["best"])
         a, b = np.load(here), np.load(there)
         diff = max(float(np.max(np.abs(a[k] - b[k])) / max(np.max(np.abs(b[k])), 1e-300))
                    for k in b.files if k in a.files)
-    print(f"[1] missile fin, 7500 steps, in-process run: this checkout {t_new * 1e3:.1f} ms, base "
-          f"{t_old * 1e3:.1f} ms  ->  {t_old / t_new:.2f}x faster (goal >= 4x); largest relative "
-          f"difference of the signals and xi {diff:.1e} (compared without the early stop, which this "
-          f"checkout makes at step {got['stop']})")
+    stop = f"which this checkout makes at step {got['stop']}" if got["stop"] >= 0 else "not reached in this run"
+    print(f"[{label}] {CASES[case][2]}, in-process run: this checkout {t_new * 1e3:.1f} ms, base "
+          f"{t_old * 1e3:.1f} ms  ->  {t_old / t_new:.2f}x faster (goal >= 4x; per round of {rounds}: median "
+          f"{float(np.median(ratios)):.2f}x); largest relative difference of the signals and xi {diff:.1e} "
+          f"(compared without the early stop, {stop})")
 
 
 def sweep(tree: Path, work: Path) -> tuple[float, int, dict[tuple[str, str], float]]:
@@ -113,7 +124,7 @@ def bench_sweep(base: Path) -> None:
         w_old, n_old, b_old = sweep(base, Path(d) / "base")
         w_new, n_new, b_new = sweep(ROOT, Path(d) / "here")
     diff = max((abs(b_new[k] - b_old[k]) for k in b_old if k in b_new), default=float("nan"))
-    print(f"[2] missile-fin study (dynresp sweep, {len(b_new)} boundaries): this checkout {w_new:.1f} s "
+    print(f"[3] missile-fin study (dynresp sweep, {len(b_new)} boundaries): this checkout {w_new:.1f} s "
           f"({n_new} runs), base {w_old:.1f} s ({n_old} runs)  ->  {w_new / w_old:.2f} of the base's wall time "
           f"(goal < 0.33); largest boundary difference {diff:.3g} m/s (the study's tol is 0.5 m/s); load average "
           f"{os.getloadavg()[0]:.1f} at the end")
@@ -127,7 +138,8 @@ def main() -> None:
     ap.add_argument("--sweep", action="store_true", help="also time the whole study (a minute or more)")
     args = ap.parse_args()
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}")
-    bench_fin(args.base.resolve(), args.rounds, args.repeats)
+    bench_case("1", "fin", args.base.resolve(), args.rounds, args.repeats)
+    bench_case("2", "section", args.base.resolve(), args.rounds, args.repeats)
     if args.sweep:
         bench_sweep(args.base.resolve())
 
