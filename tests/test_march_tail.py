@@ -1,8 +1,9 @@
 """The march's open-loop tail: once every actuator's input is off (a SWITCH past its TOFF), the steps
 are one graph evaluation each at the forced response plus the whole history (one FFT convolution),
-without iterations or in-leaf history (the leaf's open-loop mode). Checked against the same march
-with the tail turned off (every step iterated and convolved in the leaves) and, through
-tests/test_iom_core.py, against the O(N^2) sum."""
+without iterations or in-leaf history (the leaf's open-loop mode; a graph without state is evaluated
+node by node over all the tail's steps, the same values). Checked against the same march with the
+tail turned off (every step iterated and convolved in the leaves), the node-by-node tail against the
+leaf's open-loop mode bit for bit and, through tests/test_iom_core.py, against the O(N^2) sum."""
 
 from __future__ import annotations
 
@@ -131,3 +132,102 @@ def test_batch_of_runs_with_their_own_toff(tmp_path: Path, monkeypatch: pytest.M
     _no_tail(monkeypatch)
     for yl, m, a in zip(yls, models, out, strict=True):
         _assert_same(a, M.march(yl, h, compile_graph(m.graph), t, orders=orders), t.size)
+
+
+# every kind without state on one loop: a displacement, a VELO and an ACCE sensor, the commanded SIGNAL
+MEMORYLESS = """SENSOR,XD,1,1,VELO
+SENSOR,XA,1,1,ACCE
+GAIN,CANCEL,X,800.0
+NLGAIN,SOFT,X,21
+NLTABLE,TAB,XD,22
+FREEPLAY,FP,X,-300.0,0.002
+NLCUBIC,CUB,X,-400.0,-2.0e5
+SIGNAL,CMD,23
+SUM,LOOPF,CANCEL,1.0,SOFT,-1.0,TAB,-1.0,FP,1.0,CUB,1.0,CMD,1.0,XA,-1.0e-4
+SWITCH,SW,LOOPF,{toff}
+ACTUATOR,1,1,1,SW
+TABLED1,21
+,-1.0,380.0,-0.01,395.0,0.0,400.0,0.01,395.0,1.0,380.0,ENDT
+TABLED1,22
+,-1.0,-4.0,0.0,0.0,1.0,4.0,ENDT
+TABLED1,23
+,0.0,0.0,1.0,0.5,2.0,-0.5,6.0,0.0,ENDT
+"""
+
+
+def _memoryless_model(tmp_path: Path, toff: float) -> object:
+    """The oscillator loop with every kind of node that has no state (the march's node-by-node tail)."""
+    lines = [ln for ln in LOOP.read_text().splitlines()
+             if not ln.startswith(("GAIN,", "SUM,", "SWITCH,", "ACTUATOR,"))]
+    p = tmp_path / f"memoryless{toff:g}.dat"
+    p.write_text("\n".join(lines) + "\n" + MEMORYLESS.format(toff=toff))
+    return dr.build_model(p, {"TIMEF.1.TWF": 6.0})
+
+
+def _program(model: object, offsets: bool) -> Program:
+    """The model's program; with ``offsets`` random static inputs and outputs on the nonlinear nodes (as
+    a PRELOAD leaves them: each such node is evaluated at static + increment, less its static output)."""
+    prog = compile_graph(model.graph)
+    if offsets:
+        rng = np.random.default_rng(7)
+        prog.static_in[prog.nonlinear] = rng.normal(size=int(prog.nonlinear.sum())) * 1e-3
+        prog.static_out[prog.nonlinear] = rng.normal(size=int(prog.nonlinear.sum()))
+    return prog
+
+
+def _counted_open(monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    """The steps of each node-by-node tail (``march._open``), as the leaves call it."""
+    calls: list[int] = []
+    kernel = M._open
+
+    def counted(lo: int, r: int, *args: object) -> None:
+        calls.append(r - lo)
+        kernel(lo, r, *args)
+
+    monkeypatch.setattr(M, "_open", counted)
+    return calls
+
+
+def _march_kw(grow: float) -> dict:
+    return {"orders": np.array([0, 1, 2]), "divlim": 20.0 if grow else None, "forced_end": 200 if grow else 0}
+
+
+def _sensors3(t: np.ndarray, h: np.ndarray, yl: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The random loop of :func:`_inputs` on three sensors (X, XD, XA): the kernel and response repeated."""
+    return np.concatenate([h, h[:, :1]], axis=1), np.concatenate([yl, yl[:, :1]], axis=1)
+
+
+def test_program_without_state(tmp_path: Path) -> None:
+    assert compile_graph(_memoryless_model(tmp_path, 4.0).graph).memoryless
+    assert not compile_graph(_loop_model(tmp_path, 4.0).graph).memoryless  # a SLIDER
+
+
+@pytest.mark.parametrize("offsets,grow", [(False, 0.0), (True, 0.0), (True, 6.0)])
+def test_node_by_node_tail_is_the_leafs_open_loop(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                   offsets: bool, grow: float) -> None:
+    """A graph without state: the tail evaluated node by node gives the leaf's open-loop values bit for
+    bit (the same operations), also what the program holds at the end; with ``grow`` the early stop
+    falls inside the tail, at the same step. Both equal the full march to the rounding of its history."""
+    model = _memoryless_model(tmp_path, 4.0)
+    t, h, yl = _inputs(model, 8, grow=grow)
+    h, yl = _sensors3(t, h, yl)
+    kw = _march_kw(grow)
+    calls = _counted_open(monkeypatch)
+    prog = _program(model, offsets)
+    a = M.march(yl, h, prog, t, **kw)
+    n_tail = t.size - int(np.searchsorted(t, 4.0))
+    assert calls == [n_tail]
+    if grow:
+        assert 4.5 < t[a[2]["stop_index"]] < t[-1]
+    ref = _program(model, offsets)
+    ref.memoryless = False  # the leaf's open-loop mode, step by step
+    b = M.march(yl, h, ref, t, **kw)
+    assert calls == [n_tail]
+    assert a[2] == b[2]
+    for x, y in ((a[0], b[0]), (a[1], b[1]), (prog.ws, ref.ws)):
+        assert x.tobytes() == y.tobytes()
+    last = a[2]["stop_index"] - 1 if grow else t.size - 1  # the last step marched
+    cmd = prog.names.index("CMD")
+    assert np.abs(a[1][last]).max() > 0.0 and np.any(a[1][t.size - n_tail:last + 1, cmd] != 0.0)  # CMD read at t
+    _no_tail(monkeypatch)
+    _assert_same(a, M.march(yl, h, _program(model, offsets), t, **kw), t.size)

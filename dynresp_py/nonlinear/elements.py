@@ -139,6 +139,33 @@ def tfunc_value(x: float, x0: float, fp: np.ndarray, r0: int, ws: np.ndarray, st
     return out
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def memoryless_value(op: int, x: float, sin: float, sout: float, t: float, fp: np.ndarray, r0: int,
+                     r1: int) -> float:
+    """The output of a node of a kind without state (GAIN, SUM, SWITCH, NLGAIN, NLTABLE, FREEPLAY,
+    NLCUBIC, SIGNAL) from its input ``x`` at time ``t``; a nonlinear kind is evaluated at the absolute
+    input ``sin + x`` and returns its output less ``sout`` (the PRELOAD static input and output).
+    Shared by :func:`eval_nodes` and the march's node-by-node open loop (``solvers.march``)."""
+    if op == OP_GAIN or op == OP_SUM:
+        return x
+    if op == OP_SWITCH:
+        return x if t < fp[r0] else 0.0
+    xa = sin + x
+    if op == OP_NLGAIN:
+        out = table_value(xa, fp, r0, r1) * xa
+    elif op == OP_NLTABLE:
+        out = table_value(xa, fp, r0, r1)
+    elif op == OP_FREEPLAY:
+        out = freeplay_value(xa, fp, r0)
+    elif op == OP_NLCUBIC:
+        out = cubic_value(xa, fp, r0)
+    elif op == OP_SIGNAL:  # a command read at t (its input is unused)
+        out = table_value(t, fp, r0, r1)
+    else:
+        out = 0.0
+    return out - sout
+
+
 def _eval_nodes(k0: int, k1: int, ip: np.ndarray, fp: np.ndarray, ws: np.ndarray, t: float) -> None:
     """Trial evaluation of nodes k0..k1-1 (in order) at time ``t``; the one statement of the semantics.
 
@@ -160,33 +187,17 @@ def _eval_nodes(k0: int, k1: int, ip: np.ndarray, fp: np.ndarray, ws: np.ndarray
         r1 = ip[row + N_R1]
         if op == OP_SENSOR:
             out = ws[o_sens + ip[row + N_SENS]]
-        elif op == OP_GAIN or op == OP_SUM:
-            out = x
-        elif op == OP_SWITCH:
-            out = x if t < fp[r0] else 0.0
+        elif op != OP_USER and op != OP_TFUNC and op != OP_SLIDER:  # the kinds without state first
+            out = memoryless_value(op, x, ws[o_sin + k], ws[o_sout + k], t, fp, r0, r1)
         elif op == OP_USER:
             continue
         elif op == OP_TFUNC:  # linear, on increments, from the committed state and input
             s0 = ip[row + N_ST0]
             out = tfunc_value(x, ws[o_xprev + k], fp, r0, ws, o_state + s0, o_trial + s0)
-        else:
+        else:  # SLIDER, incremental from the committed state
+            s0 = ip[row + N_ST0]
             xa = ws[o_sin + k] + x
-            if op == OP_NLGAIN:
-                out = table_value(xa, fp, r0, r1) * xa
-            elif op == OP_NLTABLE:
-                out = table_value(xa, fp, r0, r1)
-            elif op == OP_FREEPLAY:
-                out = freeplay_value(xa, fp, r0)
-            elif op == OP_NLCUBIC:
-                out = cubic_value(xa, fp, r0)
-            elif op == OP_SIGNAL:  # a command read at t (its input is unused)
-                out = table_value(t, fp, r0, r1)
-            elif op == OP_SLIDER:  # incremental from the committed state
-                s0 = ip[row + N_ST0]
-                out = slider_value(xa - ws[o_xprev + k], fp, r0, r1, ws, o_state + s0, o_trial + s0)
-            else:
-                out = 0.0
-            out -= ws[o_sout + k]
+            out = slider_value(xa - ws[o_xprev + k], fp, r0, r1, ws, o_state + s0, o_trial + s0) - ws[o_sout + k]
         ws[o_sig + k] = out
 
 
@@ -259,6 +270,9 @@ class Program:
         by_op = {kd.opcode: kd for kd in KINDS.values()}
         self.nonlinear = np.array([by_op[op].nonlinear for op in ops], dtype=bool)
         """Per node: True when its kind is evaluated at static + increment under a PRELOAD."""
+        self.memoryless = not users and not any(by_op[op].stateful for op in ops)
+        """True when no node has state (no SLIDER, TFUNC or USERFUN): every node's output is a function
+        of its input and t alone, so the open loop can be evaluated node by node over its steps."""
         self._user_order = sorted(users)
         # the user objects' commit methods, looked up once (a commit runs at every accepted step)
         self._user_commits = [(k, users[k].commit) for k in self._user_order if hasattr(users[k], "commit")]

@@ -29,7 +29,9 @@ end of the simulation zone), the loop is open and the rest of the window is the 
 its history is one FFT convolution of the inputs before, and each remaining step is one
 evaluation of the graph (the signals and element states it records), without iterations
 (the leaf's open-loop mode). The full march gives the same there: its last evaluation of each
-such step is at u = 0.
+such step is at u = 0. A graph without state (``Program.memoryless``: no SLIDER, TFUNC or
+USERFUN) is evaluated node by node over all the tail's steps instead (:func:`_open_body`), the
+same values to the bit.
 
 Layer 5 (tests/test_layers.py): imported within ``solvers`` and by io and the layers above.
 """
@@ -45,13 +47,29 @@ from numba import njit
 
 from ..nonlinear.elements import (
     H_ACT,
+    H_INIDX,
+    H_INW,
     H_K,
+    H_NODES,
     H_SENS,
     H_SIG,
+    H_SIN,
+    H_SOUT,
+    H_XIN,
+    H_XPREV,
+    N_IN0,
+    N_IN1,
+    N_OP,
+    N_R0,
+    N_R1,
+    N_SENS,
+    NODE_W,
+    OP_SENSOR,
     Program,
     commit_nodes_inline,
     eval_nodes,
     eval_nodes_inline,
+    memoryless_value,
 )
 from .dense import lu_solve_lanes
 
@@ -84,6 +102,16 @@ def _sensor_value(x: float, xh: np.ndarray, n: int, s: int, order: int, dt: floa
 
 
 _sensor_value_jit = njit(cache=True, error_model="numpy", inline="always")(_sensor_value)
+
+
+def _exceeds(x: float, peak: float, divlim: float) -> bool:
+    """The early stop's test (TIMEF DIVLIM): a sensor's displacement ``x`` beyond ``divlim`` times its
+    peak over the forced part (a sensor still at rest there, ``peak`` 0, never stops the march).
+    Scalars only: an inlined helper with array arguments measured 4 % slower leaves."""
+    return peak > 0.0 and abs(x) > divlim * peak
+
+
+_exceeds_jit = njit(cache=True, error_model="numpy", inline="always")(_exceeds)
 
 
 def _dot_tail(x: np.ndarray, y: np.ndarray, k: int) -> float:
@@ -248,7 +276,7 @@ def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, 
                     peak[s] = max(peak[s], abs(xh[n, s]))
             else:
                 for s in range(ns):
-                    if peak[s] > 0.0 and abs(xh[n, s]) > divlim * peak[s]:
+                    if _EXCEEDS(xh[n, s], peak[s], divlim):
                         stats[2] = n + 1
                 if stats[2] >= 0:
                     return
@@ -259,7 +287,81 @@ _EVAL_JAC = eval_nodes
 _COMMIT = commit_nodes_inline
 _SENSOR = _sensor_value_jit
 _DOT = _dot_tail_jit
+_EXCEEDS = _exceeds_jit
 _leaf = njit(cache=True, error_model="numpy")(_leaf_body)
+
+
+def _open_body(lo: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, u: np.ndarray,
+               sigs: np.ndarray, time: np.ndarray, ip: np.ndarray, fp: np.ndarray, ws: np.ndarray,
+               maxit: int, stats: np.ndarray, orders: np.ndarray, xh: np.ndarray, dt: float,
+               peak: np.ndarray, divlim: float, fe: int) -> None:  # pragma: no cover (compiled)
+    """The open loop's steps lo..r-1 of a graph without state (``Program.memoryless``), node by node.
+
+    The leaf's open-loop mode (:func:`_leaf_body` from ``n_open``) evaluates the whole graph once per
+    step. Without state, no node's output depends on an earlier step. So the same values come from
+    first the sensors' displacements and values over all the steps (to the early stop), then each
+    node over all the steps in the program's order. Each value is formed by the same operations
+    (:func:`~dynresp_py.nonlinear.elements.memoryless_value`, the inputs summed in the same order), so
+    ``u``, ``sigs``, ``xh``, ``stats``, ``peak`` and what ``ws`` holds at the end are the same to the
+    bit. A node's loop runs over contiguous arrays with its dispatch made once: measured 2.9x faster
+    than the step-by-step evaluation on the softening section's 5500-step tail."""
+    ns, na, K = yl.shape[1], h.shape[2], ip[H_K]
+    sv = np.empty((ns, r - lo))  # the sensors' values
+    end = r
+    for n in range(lo, r):
+        for s in range(ns):
+            acc = yl[n, s] + hist[n, s]
+            for a in range(na):
+                acc += h[0, s, a] * 0.0  # the leaf's direct term at u = 0 (a zero keeps its sign as there)
+            xh[n, s] = acc
+            sv[s, n - lo] = _SENSOR(acc, xh, n, s, orders[s], dt)
+        if divlim > 0.0 and fe > 0:  # the early stop, as in the leaf
+            if n < fe:
+                for s in range(ns):
+                    peak[s] = max(peak[s], abs(xh[n, s]))
+            else:
+                for s in range(ns):
+                    if _EXCEEDS(xh[n, s], peak[s], divlim):
+                        stats[2] = n + 1
+                if stats[2] >= 0:
+                    end = n + 1
+                    break
+    m = end - lo
+    o_nodes, o_inidx, o_inw, o_sig = ip[H_NODES], ip[H_INIDX], ip[H_INW], ip[H_SIG]
+    S = np.empty((K, m))  # every node's output over the steps
+    x = np.empty(m)
+    for k in range(K):
+        row = o_nodes + NODE_W * k
+        op, r0, r1 = ip[row + N_OP], ip[row + N_R0], ip[row + N_R1]
+        x[:] = 0.0
+        for j in range(ip[row + N_IN0], ip[row + N_IN1]):
+            w, q = fp[o_inw + j], ip[o_inidx + j]
+            for i in range(m):
+                x[i] += w * S[q, i]
+        if op == OP_SENSOR:
+            S[k] = sv[ip[row + N_SENS], :m]
+        else:
+            sin, sout = ws[ip[H_SIN] + k], ws[ip[H_SOUT] + k]
+            for i in range(m):
+                S[k, i] = memoryless_value(op, x[i], sin, sout, time[lo + i], fp, r0, r1)
+        if m > 0:  # what the step-by-step evaluation and commit leave in ws: the last step's
+            ws[ip[H_XIN] + k] = x[m - 1]
+            ws[o_sig + k] = S[k, m - 1]
+            ws[ip[H_XPREV] + k] = ws[ip[H_SIN] + k] + x[m - 1]
+    o_act = ip[H_ACT]
+    for i in range(m):
+        for k in range(K):
+            sigs[lo + i, k] = S[k, i]
+        for a in range(na):
+            u[lo + i, a] = S[ip[o_act + a], i]
+    if m > 0:
+        for s in range(ns):
+            ws[ip[H_SENS] + s] = sv[s, m - 1]
+    if maxit <= 0:  # the leaf counts a step at the iteration limit as unconverged
+        stats[1] += m
+
+
+_open = njit(cache=True, error_model="numpy")(_open_body)
 
 
 def _python_leaf(prog: Program) -> Callable[..., None]:
@@ -274,7 +376,7 @@ def _python_leaf(prog: Program) -> Callable[..., None]:
         prog.commit(last_t[0])  # the step's time: every commit follows an evaluation at that time
 
     return types.FunctionType(_leaf_body.__code__, dict(globals(), _EVAL=eval_fn, _EVAL_JAC=eval_fn, _COMMIT=commit_fn,
-                                                        _SENSOR=_sensor_value, _DOT=_dot_tail_py))
+                                                        _SENSOR=_sensor_value, _DOT=_dot_tail_py, _EXCEEDS=_exceeds))
 
 
 def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: float = 1e-11,
@@ -332,7 +434,8 @@ def kernel_spectra(H: np.ndarray, N: int) -> dict[int, np.ndarray]:
 
 def _leaf_function(prog: Program, arrays: tuple, settings: tuple) -> Callable[[int, int, int], None]:
     """The leaf of the march over steps lo..hi-1, the open loop from step n_open on: the compiled
-    ``_leaf``, or the same body run by Python when the program holds USERFUN elements. ``arrays`` =
+    ``_leaf``, or the same body run by Python when the program holds USERFUN elements; a stretch that
+    is all open loop, of a graph without state, node by node (:func:`_open_body`). ``arrays`` =
     (yl, hist, h, u, sigs, time) and ``settings`` = (tol, maxit, stats, orders, xh, dt, hr, peak,
     divlim, fe), as :func:`_leaf_body` takes them."""
     yl, hist, h, u, sigs, time = arrays
@@ -340,6 +443,10 @@ def _leaf_function(prog: Program, arrays: tuple, settings: tuple) -> Callable[[i
     body = _python_leaf(prog) if prog.has_user else _leaf
 
     def leaf_fn(lo: int, hi: int, n_open: int) -> None:
+        if n_open <= lo and prog.memoryless:  # all open, no state: node by node (the same values)
+            _open(lo, hi, yl, hist, h, u, sigs, time, prog.ip, prog.fp, prog.ws, maxit, stats, orders, xh, dt,
+                  peak, divlim, fe)
+            return
         body(lo, hi, yl, hist, h, u, sigs, time, prog.ip, prog.fp, prog.ws, tol, maxit, stats, orders, xh, dt, hr,
              peak, divlim, fe, n_open)
 
