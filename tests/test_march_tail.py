@@ -1,9 +1,9 @@
 """The march's open-loop tail: once every actuator's input is off (a SWITCH past its TOFF), the steps
 are one graph evaluation each at the forced response plus the whole history (one FFT convolution),
-without iterations or in-leaf history (the leaf's open-loop mode; a graph without state is evaluated
-node by node over all the tail's steps, the same values). Checked against the same march with the
-tail turned off (every step iterated and convolved in the leaves), the node-by-node tail against the
-leaf's open-loop mode bit for bit and, through tests/test_iom_core.py, against the O(N^2) sum."""
+without iterations or in-leaf history, evaluated node by node over all the tail's steps. Checked
+against the same march with the tail turned off (every step iterated and convolved in the leaves),
+against the whole graph evaluated and committed step by step bit for bit and, through
+tests/test_iom_core.py, against the O(N^2) sum."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import dynresp_py as dr
-from dynresp_py.nonlinear.elements import Program, compile_graph
+from dynresp_py.nonlinear.elements import H_ACT, H_K, H_SENS, H_SIG, Program, commit_nodes, compile_graph, eval_nodes
 from dynresp_py.solvers import march as M
 
 BASE = """MODE,1,0.0,2.0,0.0
@@ -155,12 +155,17 @@ TABLED1,23
 """
 
 
-def _memoryless_model(tmp_path: Path, toff: float) -> object:
-    """The oscillator loop with every kind of node that has no state (the march's node-by-node tail)."""
+def _kinds_model(tmp_path: Path, toff: float, extra: str = "", name: str = "") -> object:
+    """The oscillator loop with every kind of node that has no state, and ``extra`` (node ``name``) in
+    its SUM (weight -1 for a SLIDER, +1 for a TFUNC)."""
     lines = [ln for ln in LOOP.read_text().splitlines()
              if not ln.startswith(("GAIN,", "SUM,", "SWITCH,", "ACTUATOR,"))]
-    p = tmp_path / f"memoryless{toff:g}.dat"
-    p.write_text("\n".join(lines) + "\n" + MEMORYLESS.format(toff=toff))
+    text = MEMORYLESS.format(toff=toff)
+    if extra:
+        w = "-1.0" if extra.startswith("SLIDER") else "1.0"
+        text = text.replace("SUM,LOOPF,", extra + "SUM,LOOPF,").replace("XA,-1.0e-4", f"XA,-1.0e-4,{name},{w}")
+    p = tmp_path / f"open{toff:g}{name}.dat"
+    p.write_text("\n".join(lines) + "\n" + text)
     return dr.build_model(p, {"TIMEF.1.TWF": 6.0})
 
 
@@ -175,8 +180,35 @@ def _program(model: object, offsets: bool) -> Program:
     return prog
 
 
+def _open_by_steps(lo: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, u: np.ndarray,
+                   sigs: np.ndarray, time: np.ndarray, ip: np.ndarray, fp: np.ndarray, ws: np.ndarray,
+                   maxit: int, stats: np.ndarray, orders: np.ndarray, xh: np.ndarray, dt: float,
+                   peak: np.ndarray, divlim: float, fe: int) -> None:
+    """The open loop as written in the march's step (the reference of ``march._open``, run by Python):
+    at each step the sensors at u = 0, the whole graph evaluated and committed, the early stop."""
+    ns, na, K = yl.shape[1], h.shape[2], int(ip[H_K])
+    for n in range(lo, r):
+        for s in range(ns):
+            acc = yl[n, s] + hist[n, s]
+            for a in range(na):
+                acc += h[0, s, a] * 0.0
+            xh[n, s] = acc
+            ws[ip[H_SENS] + s] = M._sensor_value(acc, xh, n, s, int(orders[s]), dt)
+        eval_nodes(0, K, ip, fp, ws, time[n])
+        sigs[n] = ws[ip[H_SIG]:ip[H_SIG] + K]
+        u[n] = ws[ip[H_SIG] + ip[ip[H_ACT]:ip[H_ACT] + na]]
+        commit_nodes(0, K, ip, ws)
+        stats[1] += maxit <= 0
+        if divlim > 0.0 and fe > 0:
+            if n < fe:
+                peak[:] = np.maximum(peak, np.abs(xh[n]))
+            elif np.any((peak > 0.0) & (np.abs(xh[n]) > divlim * peak)):
+                stats[2] = n + 1
+                return
+
+
 def _counted_open(monkeypatch: pytest.MonkeyPatch) -> list[int]:
-    """The steps of each node-by-node tail (``march._open``), as the leaves call it."""
+    """The steps of each open-loop tail (``march._open``), as the march calls it."""
     calls: list[int] = []
     kernel = M._open
 
@@ -197,18 +229,21 @@ def _sensors3(t: np.ndarray, h: np.ndarray, yl: np.ndarray) -> tuple[np.ndarray,
     return np.concatenate([h, h[:, :1]], axis=1), np.concatenate([yl, yl[:, :1]], axis=1)
 
 
-def test_program_without_state(tmp_path: Path) -> None:
-    assert compile_graph(_memoryless_model(tmp_path, 4.0).graph).memoryless
-    assert not compile_graph(_loop_model(tmp_path, 4.0).graph).memoryless  # a SLIDER
+STATEFUL = {"memoryless": "", "slider": "SLIDER,HYS,X,300.0,0.5\n", "tfunc": "TFUNC,LAG,X,-50.0,20.0,0.0,1.0\n"}
 
 
-@pytest.mark.parametrize("offsets,grow", [(False, 0.0), (True, 0.0), (True, 6.0)])
-def test_node_by_node_tail_is_the_leafs_open_loop(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
-                                                   offsets: bool, grow: float) -> None:
-    """A graph without state: the tail evaluated node by node gives the leaf's open-loop values bit for
-    bit (the same operations), also what the program holds at the end; with ``grow`` the early stop
-    falls inside the tail, at the same step. Both equal the full march to the rounding of its history."""
-    model = _memoryless_model(tmp_path, 4.0)
+@pytest.mark.parametrize("graph,offsets,grow", [("memoryless", False, 0.0), ("memoryless", True, 0.0),
+                                                ("memoryless", True, 6.0), ("slider", True, 0.0),
+                                                ("slider", False, 6.0), ("tfunc", True, 0.0)])
+def test_node_by_node_tail_is_the_step_by_step_open_loop(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                         graph: str, offsets: bool, grow: float) -> None:
+    """The tail evaluated node by node gives the values of the whole graph evaluated and committed at each
+    step, bit for bit (the same operations), also what the program holds at the end; with ``grow`` the
+    early stop falls inside the tail, at the same step. A SLIDER (a SUM input with weight -1) or a
+    TFUNC (+1) joins the kinds without state. Both equal the full march to the rounding of its history."""
+    extra = STATEFUL[graph]
+    name = extra.split(",")[1] if extra else ""
+    model = _kinds_model(tmp_path, 4.0, extra, name)
     t, h, yl = _inputs(model, 8, grow=grow)
     h, yl = _sensors3(t, h, yl)
     kw = _march_kw(grow)
@@ -219,15 +254,14 @@ def test_node_by_node_tail_is_the_leafs_open_loop(tmp_path: Path, monkeypatch: p
     assert calls == [n_tail]
     if grow:
         assert 4.5 < t[a[2]["stop_index"]] < t[-1]
+    monkeypatch.setattr(M, "_open", _open_by_steps)
     ref = _program(model, offsets)
-    ref.memoryless = False  # the leaf's open-loop mode, step by step
     b = M.march(yl, h, ref, t, **kw)
-    assert calls == [n_tail]
     assert a[2] == b[2]
     for x, y in ((a[0], b[0]), (a[1], b[1]), (prog.ws, ref.ws)):
         assert x.tobytes() == y.tobytes()
     last = a[2]["stop_index"] - 1 if grow else t.size - 1  # the last step marched
-    cmd = prog.names.index("CMD")
-    assert np.abs(a[1][last]).max() > 0.0 and np.any(a[1][t.size - n_tail:last + 1, cmd] != 0.0)  # CMD read at t
+    moving = [prog.names.index(n) for n in ("CMD", *([name] if name else []))]
+    assert np.abs(a[1][last]).max() > 0.0 and np.all(np.any(a[1][t.size - n_tail:last + 1, moving] != 0.0, axis=0))
     _no_tail(monkeypatch)
     _assert_same(a, M.march(yl, h, _program(model, offsets), t, **kw), t.size)

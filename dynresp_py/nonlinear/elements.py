@@ -201,13 +201,14 @@ def _eval_nodes(k0: int, k1: int, ip: np.ndarray, fp: np.ndarray, ws: np.ndarray
         ws[o_sig + k] = out
 
 
-def _commit_nodes(ip: np.ndarray, ws: np.ndarray) -> None:
-    """Accept the last trial evaluation as the committed step (element states, absolute inputs).
+def _commit_nodes(k0: int, k1: int, ip: np.ndarray, ws: np.ndarray) -> None:
+    """Accept the last trial evaluation of nodes k0..k1-1 as the committed step (element states,
+    absolute inputs).
 
     Every state slot is committed (trial -> state); only stateful kinds have slots."""
     o_nodes, o_state, o_trial = ip[H_NODES], ip[H_STATE], ip[H_TRIAL]
     o_xprev, o_sin, o_xin = ip[H_XPREV], ip[H_SIN], ip[H_XIN]
-    for k in range(ip[H_K]):
+    for k in range(k0, k1):
         row = o_nodes + NODE_W * k
         for j in range(ip[row + N_ST0], ip[row + N_ST1]):
             ws[o_state + j] = ws[o_trial + j]
@@ -270,9 +271,6 @@ class Program:
         by_op = {kd.opcode: kd for kd in KINDS.values()}
         self.nonlinear = np.array([by_op[op].nonlinear for op in ops], dtype=bool)
         """Per node: True when its kind is evaluated at static + increment under a PRELOAD."""
-        self.memoryless = not users and not any(by_op[op].stateful for op in ops)
-        """True when no node has state (no SLIDER, TFUNC or USERFUN): every node's output is a function
-        of its input and t alone, so the open loop can be evaluated node by node over its steps."""
         self._user_order = sorted(users)
         # the user objects' commit methods, looked up once (a commit runs at every accepted step)
         self._user_commits = [(k, users[k].commit) for k in self._user_order if hasattr(users[k], "commit")]
@@ -330,7 +328,7 @@ class Program:
 
     def commit(self, t: float) -> None:
         """Accept the last trial evaluation (at time ``t``, s)."""
-        commit_nodes(self.ip, self.ws)
+        commit_nodes(0, len(self.names), self.ip, self.ws)
         for k, commit in self._user_commits:
             x = float(self.static_in[k] + self.xin[k])
             try:

@@ -26,12 +26,11 @@ N log^2 N (the FFT nodes) plus N ``leaf`` / 2 multiply-adds (the leaves).
 
 Once every actuator's input is off for good (a SWITCH past its TOFF, ``Program.off_time``: the
 end of the simulation zone), the loop is open and the rest of the window is the linear response:
-its history is one FFT convolution of the inputs before, and each remaining step is one
-evaluation of the graph (the signals and element states it records), without iterations
-(the leaf's open-loop mode). The full march gives the same there: its last evaluation of each
-such step is at u = 0. A graph without state (``Program.memoryless``: no SLIDER, TFUNC or
-USERFUN) is evaluated node by node over all the tail's steps instead (:func:`_open_body`), the
-same values to the bit.
+its history is one FFT convolution of the inputs before, and the graph is evaluated at the
+sensors' values of the remaining steps (the signals and element states it records), without
+iterations, node by node over all those steps (:func:`_open_body`: no node feeds back into the
+sensors there). The full march gives the same there: its last evaluation of each such step is at
+u = 0.
 
 Layer 5 (tests/test_layers.py): imported within ``solvers`` and by io and the layers above.
 """
@@ -65,7 +64,10 @@ from ..nonlinear.elements import (
     N_SENS,
     NODE_W,
     OP_SENSOR,
+    OP_SLIDER,
+    OP_TFUNC,
     Program,
+    commit_nodes,
     commit_nodes_inline,
     eval_nodes,
     eval_nodes_inline,
@@ -147,7 +149,7 @@ def _reversed_h(h: np.ndarray, leaf: int) -> np.ndarray:
 def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, u: np.ndarray,
                sigs: np.ndarray, time: np.ndarray, ip: np.ndarray, fp: np.ndarray, ws: np.ndarray,
                tol: float, maxit: int, stats: np.ndarray, orders: np.ndarray, xh: np.ndarray,
-               dt: float, hr: np.ndarray, peak: np.ndarray, divlim: float, fe: int, n_open: int) -> None:
+               dt: float, hr: np.ndarray, peak: np.ndarray, divlim: float, fe: int) -> None:
     """March steps l..r-1 (see the module docstring); ``_EVAL`` / ``_COMMIT`` are the graph kernels.
 
     ``yl``, ``hist`` and ``h`` are for the sensors' displacements; a VELO or ACCE sensor is the
@@ -160,11 +162,6 @@ def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, 
     Early stop (``divlim`` > 0 and ``fe`` > 0): ``peak`` (ns,) is the running peak of each
     sensor's displacement over samples 0 .. fe - 1; from sample fe on, once a displacement
     exceeds ``divlim`` times its peak, ``stats[2]`` = the next sample and the march returns.
-
-    The open loop (steps n >= ``n_open``, every actuator's input off: ``Program.off_time``):
-    ``hist`` holds the whole history sum and u = 0, so the step is one evaluation of the graph at
-    the sensors' values, committed (no in-leaf history, no iterations; r - l may exceed ``hr``'s
-    length there).
 
     It is one piece because it is the numba kernel of the march: the inner loop (convolution
     history, fixed-point iterations, graph evaluation and commit of each step) is compiled as a
@@ -187,17 +184,13 @@ def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, 
     ub = np.empty((na, hr.shape[2]))
     for n in range(l, r):
         t = time[n]
-        closed = n < n_open
         for s in range(ns):
             acc = yl[n, s] + hist[n, s]
-            if closed:
-                for a in range(na):
-                    acc += _DOT(hr[s, a], ub[a], n - l)
+            for a in range(na):
+                acc += _DOT(hr[s, a], ub[a], n - l)
             base[s] = acc
         for a in range(na):
-            if not closed:
-                uk[a] = 0.0
-            elif n > 1:
+            if n > 1:
                 uk[a] = 2.0 * u[n - 1, a] - u[n - 2, a]
             elif n > 0:
                 uk[a] = u[n - 1, a]
@@ -262,11 +255,10 @@ def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, 
         # the last evaluation was at uk (its trial states are in place): commit it
         for a in range(na):
             u[n, a] = g[a]
-            if closed:
-                ub[a, n - l] = g[a]
+            ub[a, n - l] = g[a]
         for k in range(K):
             sigs[n, k] = ws[o_sig + k]
-        _COMMIT(ip, ws)
+        _COMMIT(0, K, ip, ws)
         stats[0] = max(stats[0], it)
         if it >= maxit:
             stats[1] += 1
@@ -295,16 +287,18 @@ def _open_body(lo: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray,
                sigs: np.ndarray, time: np.ndarray, ip: np.ndarray, fp: np.ndarray, ws: np.ndarray,
                maxit: int, stats: np.ndarray, orders: np.ndarray, xh: np.ndarray, dt: float,
                peak: np.ndarray, divlim: float, fe: int) -> None:  # pragma: no cover (compiled)
-    """The open loop's steps lo..r-1 of a graph without state (``Program.memoryless``), node by node.
+    """The open loop's steps lo..r-1, every actuator's input off (``Program.off_time``), node by node.
 
-    The leaf's open-loop mode (:func:`_leaf_body` from ``n_open``) evaluates the whole graph once per
-    step. Without state, no node's output depends on an earlier step. So the same values come from
-    first the sensors' displacements and values over all the steps (to the early stop), then each
-    node over all the steps in the program's order. Each value is formed by the same operations
-    (:func:`~dynresp_py.nonlinear.elements.memoryless_value`, the inputs summed in the same order), so
-    ``u``, ``sigs``, ``xh``, ``stats``, ``peak`` and what ``ws`` holds at the end are the same to the
-    bit. A node's loop runs over contiguous arrays with its dispatch made once: measured 2.9x faster
-    than the step-by-step evaluation on the softening section's 5500-step tail."""
+    ``hist`` holds the whole history sum and u = 0, so the sensors do not depend on the graph: their
+    displacements and values come first, over all the steps (to the early stop, as in the leaf), then
+    each node over all the steps in the program's order. A node without state is one loop over
+    contiguous arrays, its dispatch made once
+    (:func:`~dynresp_py.nonlinear.elements.memoryless_value`); a SLIDER or TFUNC is evaluated and
+    committed step by step by the graph's own kernels, its inputs' values put back in ``ws``. Each
+    value is formed by the same operations as a step of the whole graph's evaluation and commit, so
+    ``u``, ``sigs``, ``xh``, ``stats``, ``peak`` and what ``ws`` holds at the end are those of the
+    step-by-step open loop to the bit (tests/test_march_tail.py). Measured 2.9x faster than the
+    step-by-step evaluation on the softening section's 5500-step tail."""
     ns, na, K = yl.shape[1], h.shape[2], ip[H_K]
     sv = np.empty((ns, r - lo))  # the sensors' values
     end = r
@@ -312,7 +306,7 @@ def _open_body(lo: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray,
         for s in range(ns):
             acc = yl[n, s] + hist[n, s]
             for a in range(na):
-                acc += h[0, s, a] * 0.0  # the leaf's direct term at u = 0 (a zero keeps its sign as there)
+                acc += h[0, s, a] * 0.0  # the direct term at u = 0 (a zero keeps its sign as in the leaf)
             xh[n, s] = acc
             sv[s, n - lo] = _SENSOR(acc, xh, n, s, orders[s], dt)
         if divlim > 0.0 and fe > 0:  # the early stop, as in the leaf
@@ -332,15 +326,25 @@ def _open_body(lo: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray,
     x = np.empty(m)
     for k in range(K):
         row = o_nodes + NODE_W * k
-        op, r0, r1 = ip[row + N_OP], ip[row + N_R0], ip[row + N_R1]
-        x[:] = 0.0
-        for j in range(ip[row + N_IN0], ip[row + N_IN1]):
-            w, q = fp[o_inw + j], ip[o_inidx + j]
-            for i in range(m):
-                x[i] += w * S[q, i]
+        op, r0, r1, j0, j1 = ip[row + N_OP], ip[row + N_R0], ip[row + N_R1], ip[row + N_IN0], ip[row + N_IN1]
         if op == OP_SENSOR:
             S[k] = sv[ip[row + N_SENS], :m]
+            x[:] = 0.0
+        elif op == OP_SLIDER or op == OP_TFUNC:  # state: step by step, the graph's evaluation and commit
+            for i in range(m):
+                for j in range(j0, j1):
+                    q = ip[o_inidx + j]
+                    ws[o_sig + q] = S[q, i]
+                eval_nodes(k, k + 1, ip, fp, ws, time[lo + i])
+                S[k, i] = ws[o_sig + k]
+                commit_nodes(k, k + 1, ip, ws)
+            continue
         else:
+            x[:] = 0.0
+            for j in range(j0, j1):
+                w, q = fp[o_inw + j], ip[o_inidx + j]
+                for i in range(m):
+                    x[i] += w * S[q, i]
             sin, sout = ws[ip[H_SIN] + k], ws[ip[H_SOUT] + k]
             for i in range(m):
                 S[k, i] = memoryless_value(op, x[i], sin, sout, time[lo + i], fp, r0, r1)
@@ -372,7 +376,7 @@ def _python_leaf(prog: Program) -> Callable[..., None]:
         last_t[0] = t
         prog.evaluate(None, t)
 
-    def commit_fn(ip: np.ndarray, ws: np.ndarray) -> None:
+    def commit_fn(k0: int, k1: int, ip: np.ndarray, ws: np.ndarray) -> None:
         prog.commit(last_t[0])  # the step's time: every commit follows an evaluation at that time
 
     return types.FunctionType(_leaf_body.__code__, dict(globals(), _EVAL=eval_fn, _EVAL_JAC=eval_fn, _COMMIT=commit_fn,
@@ -432,25 +436,32 @@ def kernel_spectra(H: np.ndarray, N: int) -> dict[int, np.ndarray]:
     return {N: Hs}
 
 
-def _leaf_function(prog: Program, arrays: tuple, settings: tuple) -> Callable[[int, int, int], None]:
-    """The leaf of the march over steps lo..hi-1, the open loop from step n_open on: the compiled
-    ``_leaf``, or the same body run by Python when the program holds USERFUN elements; a stretch that
-    is all open loop, of a graph without state, node by node (:func:`_open_body`). ``arrays`` =
-    (yl, hist, h, u, sigs, time) and ``settings`` = (tol, maxit, stats, orders, xh, dt, hr, peak,
-    divlim, fe), as :func:`_leaf_body` takes them."""
+def _leaf_function(prog: Program, arrays: tuple, settings: tuple) -> Callable[[int, int], None]:
+    """The leaf of the march over steps lo..hi-1: the compiled ``_leaf``, or the same body run by
+    Python when the program holds USERFUN elements. ``arrays`` = (yl, hist, h, u, sigs, time) and
+    ``settings`` = (tol, maxit, stats, orders, xh, dt, hr, peak, divlim, fe), as :func:`_leaf_body`
+    takes them."""
     yl, hist, h, u, sigs, time = arrays
     tol, maxit, stats, orders, xh, dt, hr, peak, divlim, fe = settings
     body = _python_leaf(prog) if prog.has_user else _leaf
 
-    def leaf_fn(lo: int, hi: int, n_open: int) -> None:
-        if n_open <= lo and prog.memoryless:  # all open, no state: node by node (the same values)
-            _open(lo, hi, yl, hist, h, u, sigs, time, prog.ip, prog.fp, prog.ws, maxit, stats, orders, xh, dt,
-                  peak, divlim, fe)
-            return
+    def leaf_fn(lo: int, hi: int) -> None:
         body(lo, hi, yl, hist, h, u, sigs, time, prog.ip, prog.fp, prog.ws, tol, maxit, stats, orders, xh, dt, hr,
-             peak, divlim, fe, n_open)
+             peak, divlim, fe)
 
     return leaf_fn
+
+
+def _open_function(prog: Program, arrays: tuple, settings: tuple) -> Callable[[int, int], None]:
+    """The open loop's steps lo..hi-1 (:func:`_open_body`), with :func:`_leaf_function`'s arguments."""
+    yl, hist, h, u, sigs, time = arrays
+    tol, maxit, stats, orders, xh, dt, hr, peak, divlim, fe = settings
+
+    def open_fn(lo: int, hi: int) -> None:
+        _open(lo, hi, yl, hist, h, u, sigs, time, prog.ip, prog.fp, prog.ws, maxit, stats, orders, xh, dt, peak,
+              divlim, fe)
+
+    return open_fn
 
 
 def _early_stop(divlim: float | None, forced_end: int, ns: int) -> tuple[np.ndarray, float, int]:
@@ -483,21 +494,23 @@ class _BatchRun:
         self.stats = np.array([0, 0, -1], dtype=np.int64)
         self.stop = -1
         dt = float(time[1] - time[0]) if N > 1 else 1.0
-        self.kern = _leaf_function(prog, (yl, self.hist, h, self.u, self.sigs, time),
-                                   (tol, maxit, self.stats, orders, self.xh, dt, hr)
-                                   + _early_stop(divlim, forced_end, ns))
-        # the first step from which every actuator's input is off (the loop open): the tail
+        arrays = (yl, self.hist, h, self.u, self.sigs, time)
+        settings = (tol, maxit, self.stats, orders, self.xh, dt, hr) + _early_stop(divlim, forced_end, ns)
+        self.kern = _leaf_function(prog, arrays, settings)
+        # the first step from which every actuator's input is off (the loop open): the tail (none for a
+        # USERFUN graph, whose steps all go through the Python leaf)
         self.off = N if prog.has_user else int(np.searchsorted(time[:N], prog.off_time(), side="left"))
+        self.open = None if prog.has_user else _open_function(prog, arrays, settings)
 
     def leaf(self, lo: int, hi: int) -> None:
         """March steps lo..hi-1 (to the early stop, as in :func:`march`)."""
-        self.kern(lo, hi, hi)
+        self.kern(lo, hi)
         self.stop = int(self.stats[2])
 
     def tail(self, lo: int, hist: np.ndarray) -> None:
         """The open loop's steps lo.. (lo >= ``off``), ``hist`` (N - lo, ns) their whole history sum."""
         self.hist[lo:] = hist
-        self.kern(lo, self.hist.shape[0], lo)
+        self.open(lo, self.hist.shape[0])
         self.stop = int(self.stats[2])
 
     def result(self) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
