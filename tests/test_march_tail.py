@@ -265,3 +265,25 @@ def test_node_by_node_tail_is_the_step_by_step_open_loop(tmp_path: Path, monkeyp
     assert np.abs(a[1][last]).max() > 0.0 and np.all(np.any(a[1][t.size - n_tail:last + 1, moving] != 0.0, axis=0))
     _no_tail(monkeypatch)
     _assert_same(a, M.march(yl, h, _program(model, offsets), t, **kw), t.size)
+
+
+def test_the_tails_spectrum_of_u_is_the_rebuilds(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The spectrum of u that the tail forms (``u_spectra``, from the inputs before it, zero-padded) is
+    ``rfft(u)`` of the whole marched u to the bit: the tail's inputs are exactly 0 (+-0.0). Without a
+    tail (a loop that never opens) there is none."""
+    import scipy.fft as sfft
+
+    models = [_loop_model(tmp_path, toff) for toff in (3.0, 4.0)]
+    t, h, _ = _inputs(models[0], 5)
+    yls = [_inputs(models[0], 6 + r)[2] for r in range(2)]
+    orders = np.array([0, 1])
+    us: list = []
+    out = M.march_batch(yls, h, [compile_graph(m.graph) for m in models], t, orders=orders, u_spectra=us)
+    assert len(us) == 2
+    for (u, _, _), U in zip(out, us, strict=True):
+        assert np.all(u[int(np.searchsorted(t, 3.0 if U is us[0] else 4.0)):] == 0.0)
+        assert np.ascontiguousarray(U).tobytes() == sfft.rfft(u, axis=0).tobytes()
+    _no_tail(monkeypatch)
+    us = []
+    M.march(yls[0], h, compile_graph(models[1].graph), t, orders=orders, u_spectra=us)
+    assert us == [None]

@@ -631,8 +631,8 @@ def run_model(model: Model, cache: LinearBlockCache | None = None, check_core: b
     lb = cache.get(model) if cache is not None else solve_linear_block(model)
     core = _checked_core(model, lb, check_core)
     ext, yl_w, yl = _external_response(model, lb)
-    prog, u, sigs, stats, divlim = _march_model(model, lb, yl)
-    xi, y_reb = _rebuild(lb, ext, yl_w, u, w.n)
+    prog, u, sigs, stats, divlim, U = _march_model(model, lb, yl)
+    xi, y_reb = _rebuild(lb, ext, yl_w, u, w.n, U)
     return _assemble(model, lb, prog, sigs, stats, core, xi, y_reb, divlim, t_start)
 
 
@@ -676,14 +676,15 @@ def _march_and_finish(models: list[Model], lb: LinearBlock, todo: list[tuple[int
                       out: list) -> None:
     """The batched march of :func:`run_models` and each run's rebuild and verdict."""
     m0 = models[todo[0][0]]
+    us: list = []
     marched = march_batch([t["yl"] for _, t in todo], lb.h, [t["prog"] for _, t in todo], m0.window.time,
                           orders=lb.orders, divlims=[t["divlim"] for _, t in todo],
-                          forced_ends=[t["forced_end"] for _, t in todo], spectra=lb.spectra)
-    for (i, t), (u, sigs, stats) in zip(todo, marched, strict=True):
+                          forced_ends=[t["forced_end"] for _, t in todo], spectra=lb.spectra, u_spectra=us)
+    for (i, t), (u, sigs, stats), U in zip(todo, marched, us, strict=True):
         model = models[i]
         try:
             _check_finite(sigs, model.window.time)
-            xi, y_reb = _rebuild(lb, t["ext"], t["yl_w"], u, model.window.n)
+            xi, y_reb = _rebuild(lb, t["ext"], t["yl_w"], u, model.window.n, U)
             out[i] = _assemble(model, lb, t["prog"], sigs, stats, t["core"], xi, y_reb, t["divlim"], t["t0"])
         except Exception as e:  # noqa: BLE001 - recorded for this run, the others go on
             out[i] = e
@@ -769,20 +770,21 @@ def _loop_program(model: Model) -> tuple[object, float | None, int]:
 
 def _march_model(model: Model, lb: LinearBlock, yl: np.ndarray) -> tuple:
     """Step 4: the nonlinear block compiled and marched with the linear block's impulse responses.
-    Returns the program, the actuator inputs u (N, na), every signal (N, S), the march statistics
-    and the early-stop limit (TIMEF DIVLIM)."""
+    Returns the program, the actuator inputs u (N, na), every signal (N, S), the march statistics,
+    the early-stop limit (TIMEF DIVLIM) and the spectrum of u when the march formed it (or None)."""
     g, w = model.graph, model.window
     time = w.time
     prog, divlim, forced_end = _loop_program(model)
+    us: list = []
     if g.actuators:
         u, sigs, stats = march(yl, lb.h, prog, time, orders=lb.orders, divlim=divlim, forced_end=forced_end,
-                               spectra=lb.spectra, progress=_progress_wanted(w.n))
+                               spectra=lb.spectra, progress=_progress_wanted(w.n), u_spectra=us)
     else:  # no loop (a deck with signals must have an ACTUATOR: build_graph checks it)
         u = np.zeros((w.n, 0))
         sigs = np.zeros((w.n, len(prog.names)))
         stats = {"max_iterations": 0, "unconverged_steps": 0, "stop_index": -1}
     _check_finite(sigs, time)
-    return prog, u, sigs, stats, divlim
+    return prog, u, sigs, stats, divlim, (us[0] if us else None)
 
 
 def _check_finite(sigs: np.ndarray, time: np.ndarray) -> None:
@@ -811,15 +813,16 @@ REBUILD_BYTES = 32 * 2**20
 
 
 def _rebuild(lb: LinearBlock, ext: External, yl_w: np.ndarray, u: np.ndarray,
-             N: int) -> tuple[np.ndarray, np.ndarray]:
+             N: int, U: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Step 5: the final response in the frequency domain, ``X = A^-1 (F + B U)`` and the sensors'
     ``Y = yl + Y_LU U``, back to time by inverse FFTs: ``xi`` (N, n) and ``y_reb`` (N, ns).
 
     ``X`` is formed a block of modes at a time (``REBUILD_BYTES``; the block's responses
     interpolated from the solved frequencies) and transformed into the preallocated ``xi``: a long
-    run never holds the (nf, n) modal spectra, nor A^-1 B at every frequency, beside ``xi``."""
+    run never holds the (nf, n) modal spectra, nor A^-1 B at every frequency, beside ``xi``. ``U``: the
+    march's ``rfft(u, axis=0)`` when it formed it (the open loop's tail)."""
     n, nf = lb.frf.n, lb.omega.size
-    U = sfft.rfft(u, axis=0)
+    U = sfft.rfft(u, axis=0) if U is None else U
     Y = yl_w.copy()
     for a in range(U.shape[1]):
         Y += lb.ylu[:, :, a] * U[:, a, None]

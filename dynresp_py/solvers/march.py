@@ -387,7 +387,7 @@ def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: f
           maxit: int = 25, leaf: int | None = None,
           orders: np.ndarray | None = None, divlim: float | None = None,
           forced_end: int = 0, spectra: dict | None = None,
-          progress: bool = False) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
+          progress: bool = False, u_spectra: list | None = None) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
     """March the loop over the window.
 
     ``yl`` (N, ns): the sensors' displacement response to the external forces; ``h`` (N, ns, na):
@@ -401,12 +401,14 @@ def march(yl: np.ndarray, h: np.ndarray, prog: Program, time: np.ndarray, tol: f
     stops: the statistics hold ``stop_index`` (the first sample not marched; -1 when it ran to the
     end) and ``u`` and ``sigs`` are 0 from there on. ``leaf``: the leaf length in steps (default
     :func:`leaf_size`). ``spectra``: the kernel spectra of earlier marches on the same ``h``
-    (filled here). ``progress``: a progress bar of the steps on stderr.
+    (filled here). ``progress``: a progress bar of the steps on stderr. ``u_spectra``: a list that
+    gets the rfft of ``u`` along axis 0 (N // 2 + 1, na), the one the open loop's tail formed (the
+    inputs are exactly 0 from there on, so it is ``rfft(u, axis=0)`` to the bit), or None.
     """
     bar = _progress_bar(yl.shape[0]) if progress else None
     try:
         return march_batch([yl], h, [prog], time, tol, maxit, leaf, orders, [divlim], [forced_end], spectra,
-                           on_leaf=bar.update if bar is not None else None)[0]
+                           on_leaf=bar.update if bar is not None else None, u_spectra=u_spectra)[0]
     finally:
         if bar is not None:
             bar.close()
@@ -493,6 +495,7 @@ class _BatchRun:
         self.xh, self.hist = np.zeros((N, ns)), np.zeros((N, ns))
         self.stats = np.array([0, 0, -1], dtype=np.int64)
         self.stop = -1
+        self.u_spectrum: np.ndarray | None = None  # rfft(u, axis=0), formed for the open loop's tail
         dt = float(time[1] - time[0]) if N > 1 else 1.0
         arrays = (yl, self.hist, h, self.u, self.sigs, time)
         settings = (tol, maxit, self.stats, orders, self.xh, dt, hr) + _early_stop(divlim, forced_end, ns)
@@ -524,14 +527,15 @@ class _BatchRun:
 def march_batch(yls: list[np.ndarray], h: np.ndarray, progs: list[Program], time: np.ndarray,
                 tol: float = 1e-11, maxit: int = 25, leaf: int | None = None, orders: np.ndarray | None = None,
                 divlims: list[float | None] | None = None, forced_ends: list[int] | None = None,
-                spectra: dict | None = None,
-                on_leaf: Callable[[int], object] | None = None) -> list[tuple[np.ndarray, np.ndarray, dict[str, int]]]:
+                spectra: dict | None = None, on_leaf: Callable[[int], object] | None = None,
+                u_spectra: list | None = None) -> list[tuple[np.ndarray, np.ndarray, dict[str, int]]]:
     """:func:`march` for several runs that share the impulse responses ``h`` (one linear block):
     run r has its own forced response ``yls[r]`` (N, ns), nonlinear block ``progs[r]``, early-stop
     limit ``divlims[r]`` and forced part ``forced_ends[r]``. The runs go through the convolution
     together (:class:`_History`): every history FFT is one transform over the runs still marching;
     the leaves are marched run by run (``on_leaf(steps)`` after each). Returns :func:`march`'s
-    triple per run (the same values to rounding as one :func:`march` call each)."""
+    triple per run (the same values to rounding as one :func:`march` call each); ``u_spectra`` gets
+    each run's spectrum of u as :func:`march` gives it."""
     R = len(progs)
     if R == 0:
         return []
@@ -545,6 +549,8 @@ def march_batch(yls: list[np.ndarray], h: np.ndarray, progs: list[Program], time
     runs = [_BatchRun(yls[r], h, hr, progs[r], time, tol, maxit, orders, divlims[r], forced_ends[r])
             for r in range(R)]
     _History(h, leaf, runs, {} if spectra is None else spectra, on_leaf).solve()
+    if u_spectra is not None:
+        u_spectra.extend(r.u_spectrum for r in runs)
     return [r.result() for r in runs]
 
 
@@ -600,6 +606,7 @@ class _History:
         C = sfft.irfft(self._times(self._spectrum(L), U), n=L, axis=0)[self.end:self.N]
         for k, r in enumerate(live):
             r.tail(self.end, C[:, k])
+            r.u_spectrum = U[:, k]  # the tail's inputs are 0 (+-0.0): the spectrum of the whole u
         if self.on_leaf is not None:
             self.on_leaf(self.N - self.end)
 
