@@ -328,8 +328,10 @@ def _open_body(lo: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray,
         row = o_nodes + NODE_W * k
         op, r0, r1, j0, j1 = ip[row + N_OP], ip[row + N_R0], ip[row + N_R1], ip[row + N_IN0], ip[row + N_IN1]
         if op == OP_SENSOR:
-            S[k] = sv[ip[row + N_SENS], :m]
-            x[:] = 0.0
+            si = ip[row + N_SENS]
+            for i in range(m):
+                S[k, i] = sv[si, i]
+                x[i] = 0.0
         elif op == OP_SLIDER or op == OP_TFUNC:  # state: step by step, the graph's evaluation and commit
             for i in range(m):
                 for j in range(j0, j1):
@@ -340,7 +342,8 @@ def _open_body(lo: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray,
                 commit_nodes(k, k + 1, ip, ws)
             continue
         else:
-            x[:] = 0.0
+            for i in range(m):  # explicit loops: numba compiles array slicing here twice as slowly
+                x[i] = 0.0
             for j in range(j0, j1):
                 w, q = fp[o_inw + j], ip[o_inidx + j]
                 for i in range(m):
