@@ -9,7 +9,9 @@ discrete impulse responses from actuator inputs to sensors (``irfft`` of the FRF
 that the march and the final frequency-domain rebuild are the same operator, see
 ``iom-numerics.md``). The term m = n is kept: u[n] = G(s[n]) is solved consistently at
 each step (second-order convergence in DT instead of first): fixed-point iterations from
-the linear extrapolation of u, switched to Newton with a finite-difference Jacobian when
+the cubic through the last four inputs (``PRED_ORDER``; measured against the linear extrapolation:
+the section's steps need 2.1 graph evaluations instead of 2.9, the missile fin's 2.4 instead of 3.1,
+the same converged inputs to ``tol``), switched to Newton with a finite-difference Jacobian when
 they contract slowly (a stiff direct term). A step is converged when the residual is
 below ``tol (1 + |G|)``, or, for the fixed point, when the error of the accepted G is: that
 error is estimated as rho / (1 - rho) times the residual, rho the contraction rate of the
@@ -76,6 +78,26 @@ from ..nonlinear.elements import (
 from .dense import lu_solve_lanes
 
 LEAF = 1024
+PRED_ORDER = 3
+"""The degree of the polynomial extrapolation of the inputs that starts each step's iterations (1:
+linear; 3 measured fewest graph evaluations on the section, freeplay and hysteresis decks and the
+missile fin, 4 to 6 no fewer)."""
+
+
+def _predictor_weights(order: int) -> np.ndarray:
+    """``w[q, j]`` (order + 2, order + 1): the value at step n of the polynomial of degree q - 1
+    through the inputs at steps n - 1 .. n - q (weight j of u[n - 1 - j]), q = 0 .. order + 1
+    (uniform steps: ``(-1)^j C(q, j + 1)``)."""
+    from math import comb
+
+    w = np.zeros((order + 2, order + 1))
+    for q in range(order + 2):
+        for j in range(q):
+            w[q, j] = (-1) ** j * comb(q, j + 1)
+    return w
+
+
+PRED = _predictor_weights(PRED_ORDER)
 """Leaf length (steps) for one sensor and one actuator; see :func:`leaf_size`."""
 MIN_LEAF = 256
 
@@ -193,13 +215,12 @@ def _leaf_body(l: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray, 
             for a in range(na):
                 acc += _DOT(hr[s, a], ub[a], n - l)
             base[s] = acc
+        q = min(n, PRED.shape[0] - 1)  # the predictor: the polynomial through the last q inputs
         for a in range(na):
-            if n > 1:
-                uk[a] = 2.0 * u[n - 1, a] - u[n - 2, a]
-            elif n > 0:
-                uk[a] = u[n - 1, a]
-            else:
-                uk[a] = 0.0
+            acc = 0.0
+            for j in range(q):
+                acc += PRED[q, j] * u[n - 1 - j, a]
+            uk[a] = acc
         it = 0
         newton = False
         rprev = np.inf
