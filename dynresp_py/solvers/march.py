@@ -78,6 +78,9 @@ from ..nonlinear.elements import (
 from .dense import lu_solve_lanes
 
 LEAF = 1024
+"""Leaf length (steps) for one sensor and one actuator; see :func:`leaf_size`."""
+MIN_LEAF = 256
+
 PRED_ORDER = 3
 """The degree of the polynomial extrapolation of the inputs that starts each step's iterations (1:
 linear; 3 measured fewest graph evaluations on the section, freeplay and hysteresis decks and the
@@ -98,8 +101,6 @@ def _predictor_weights(order: int) -> np.ndarray:
 
 
 PRED = _predictor_weights(PRED_ORDER)
-"""Leaf length (steps) for one sensor and one actuator; see :func:`leaf_size`."""
-MIN_LEAF = 256
 
 
 def leaf_size(ns: int, na: int) -> int:
