@@ -10,7 +10,9 @@
    largest relative difference of the sensor signals and the modal response between the two.
 2. The same for the 8000-step softening section (``decks/section/section_softening.dat`` with
    TIMEF.1.TWF = 8 s, the case of ``bench_iom.py`` [1]). Goal: >= 4x faster than the base commit
-   (which the issue put as 40x against LSODA).
+   (which the issue put as 40x against LSODA). Each round also times LSODA on the exact model of
+   the section (``bench_iom.lsoda_section``, this checkout's reference, in a child of its own), so
+   both checkouts' ratios to LSODA are printed from the same run: the goal's two forms side by side.
 3. With ``--sweep``: ``dynresp sweep`` of the paper's study (``decks/missile_fin/study.yaml``, the
    deck folder copied to a temporary folder for each checkout), wall time of each and the largest
    difference of the boundaries (goal: under a third of the base's wall time, boundaries equal
@@ -56,6 +58,22 @@ np.savez({out!r}, xi=cmp.xi, **{{"s_" + k: v for k, v in cmp.signals.items()}})
 print(json.dumps({{"best": best, "status": res.status, "stop": stop}}))
 """
 
+LSODA_CHILD = r"""
+import json, sys, time
+sys.path.insert(0, {root!r})
+sys.path.insert(0, {bench!r})
+import bench_iom
+import dynresp_py as dr
+lsoda = bench_iom.lsoda_section(dr.load_deck({deck!r}, {over!r}))
+lsoda()
+best = float("inf")
+for _ in range({repeats}):
+    t = time.perf_counter()
+    lsoda()
+    best = min(best, time.perf_counter() - t)
+print(json.dumps({{"best": best}}))
+"""
+
 
 def child_env() -> dict[str, str]:
     env = os.environ.copy()
@@ -69,26 +87,43 @@ CASES = {
 }
 
 
-def time_case(tree: Path, case: str, out: str, repeats: int) -> dict:
-    rel, over, _ = CASES[case]
-    code = CHILD.format(root=str(tree), deck=str(tree / rel), over=over, out=out, repeats=repeats)
+def _child(code: str, what: str) -> dict:
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=child_env(), check=False)
     if r.returncode:
-        raise SystemExit(f"the {case} run failed in {tree}:\n{r.stderr[-2000:]}")
+        raise SystemExit(f"{what} failed:\n{r.stderr[-2000:]}")
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 
-def bench_case(label: str, case: str, base: Path, rounds: int, repeats: int) -> None:
+def time_case(tree: Path, case: str, out: str, repeats: int) -> dict:
+    rel, over, _ = CASES[case]
+    code = CHILD.format(root=str(tree), deck=str(tree / rel), over=over, out=out, repeats=repeats)
+    return _child(code, f"the {case} run in {tree}")
+
+
+def time_lsoda(case: str, repeats: int) -> float:
+    """LSODA's best time on the exact model of the section ``case`` (this checkout's reference)."""
+    rel, over, _ = CASES[case]
+    code = LSODA_CHILD.format(root=str(ROOT), bench=str(ROOT / "benchmarks"), deck=str(ROOT / rel), over=over,
+                              repeats=repeats)
+    return _child(code, "the LSODA reference")["best"]
+
+
+def bench_case(label: str, case: str, base: Path, rounds: int, repeats: int, lsoda: bool = False) -> None:
+    """One case timed in both checkouts, alternating; with ``lsoda``, LSODA on the same rounds."""
     import numpy as np
 
     with tempfile.TemporaryDirectory() as d:
         here, there = os.path.join(d, "here.npz"), os.path.join(d, "base.npz")
-        t_new, t_old, ratios = float("inf"), float("inf"), []
+        t_new, t_old, t_ls, ratios, vs_ls = float("inf"), float("inf"), float("inf"), [], []
         for _ in range(rounds):
             old = time_case(base, case, there, repeats)["best"]
             got = time_case(ROOT, case, here, repeats)
             t_old, t_new = min(t_old, old), min(t_new, got["best"])
             ratios.append(old / got["best"])
+            if lsoda:
+                ls = time_lsoda(case, max(1, repeats // 5))
+                t_ls = min(t_ls, ls)
+                vs_ls.append((ls / got["best"], ls / old))
         a, b = np.load(here), np.load(there)
         diff = max(float(np.max(np.abs(a[k] - b[k])) / max(np.max(np.abs(b[k])), 1e-300))
                    for k in b.files if k in a.files)
@@ -97,6 +132,11 @@ def bench_case(label: str, case: str, base: Path, rounds: int, repeats: int) -> 
           f"{t_old * 1e3:.1f} ms  ->  {t_old / t_new:.2f}x faster (goal >= 4x; per round of {rounds}: median "
           f"{float(np.median(ratios)):.2f}x); largest relative difference of the signals and xi {diff:.1e} "
           f"(compared without the early stop, {stop})")
+    if lsoda:
+        med_new, med_old = np.median(np.array(vs_ls), axis=0)
+        print(f"[{label}] the same rounds against LSODA on the exact model ({t_ls * 1e3:.1f} ms): this checkout "
+              f"{t_ls / t_new:.1f}x, base {t_ls / t_old:.1f}x faster than LSODA (goal >= 40x; per round: medians "
+              f"{med_new:.1f}x and {med_old:.1f}x)")
 
 
 def sweep(tree: Path, work: Path) -> tuple[float, int, dict[tuple[str, str], float]]:
@@ -139,7 +179,7 @@ def main() -> None:
     args = ap.parse_args()
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}")
     bench_case("1", "fin", args.base.resolve(), args.rounds, args.repeats)
-    bench_case("2", "section", args.base.resolve(), args.rounds, args.repeats)
+    bench_case("2", "section", args.base.resolve(), args.rounds, args.repeats, lsoda=True)
     if args.sweep:
         bench_sweep(args.base.resolve())
 

@@ -24,6 +24,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -46,25 +47,37 @@ def best_of(fn, repeats: int) -> float:  # noqa: ANN001
     return best
 
 
-def bench_vs_lsoda(repeats: int = 15) -> None:
+SOFT_OVER = {"TIMEF.1.TWF": 8.0}
+"""[1]'s case: the softening section over 8000 steps of 1 ms."""
+
+
+def lsoda_section(deck: dr.Deck) -> Callable[[], None]:
+    """LSODA (rtol 1e-8, 1 ms output step) on the exact state-space model of the section ``deck``
+    (tests/reference/section.py, which shares no code with the IOM): a function that runs it once."""
     import make_section as ms  # the section's parameters (decks/section/make_section.py)
 
     from tests.reference import section as ref
 
-    over = {"TIMEF.1.TWF": 8.0}  # 8000 steps of 1 ms
-    deck = dr.load_deck(SOFT, over)
-    res = dr.run(deck)  # warm-up (JIT cache load)
-    n_steps = res.time.size
-    V = res.velocity
+    V = deck.one("AERO")["V"]
     dfc = deck.find("DFORCE", 1)
     x, g = ms.softening_table()
     el = ref.GainTable(tuple(x), tuple(g))
     force = ref.OneMinusCos(dfc["SCALE"], dfc["T1"], dfc["T2"])
     toff = deck.find("SWITCH", "SW")["TOFF"]
     kf = deck.find("CELAS2", 102)["K"]
+    t_end = deck.one("TIMEF")["TWF"]
 
     def lsoda() -> None:
-        ref.simulate(V, el, force, t_end=8.0, dt_out=1e-3, toff=toff, kf=kf, rtol=1e-8, method="LSODA")
+        ref.simulate(V, el, force, t_end=t_end, dt_out=1e-3, toff=toff, kf=kf, rtol=1e-8, method="LSODA")
+
+    return lsoda
+
+
+def bench_vs_lsoda(repeats: int = 15) -> None:
+    deck = dr.load_deck(SOFT, SOFT_OVER)
+    res = dr.run(deck)  # warm-up (JIT cache load)
+    n_steps = res.time.size
+    lsoda = lsoda_section(deck)
 
     t_iom, t_ls, ratios = np.inf, np.inf, []
     for _ in range(repeats):  # interleaved rounds: the IOM's best of 5 runs, then one LSODA run
