@@ -287,3 +287,14 @@ def test_the_tails_spectrum_of_u_is_the_rebuilds(tmp_path: Path, monkeypatch: py
     us = []
     M.march(yls[0], h, compile_graph(models[1].graph), t, orders=orders, u_spectra=us)
     assert us == [None]
+
+
+def test_has_state_is_the_registrys_stateful_kinds() -> None:
+    """The compiled kernels' test for a kind with committed state (``elements.has_state``: the
+    node-by-node tail steps such a node one step at a time) agrees with the registry's declarations,
+    so a new stateful kind cannot be taken for a memoryless one."""
+    from dynresp_py.nonlinear.elements import has_state
+    from dynresp_py.nonlinear.kinds import KINDS
+
+    for kind in KINDS.values():
+        assert bool(has_state(kind.opcode)) == kind.stateful, kind.card

@@ -140,6 +140,15 @@ def tfunc_value(x: float, x0: float, fp: np.ndarray, r0: int, ws: np.ndarray, st
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def has_state(op: int) -> bool:
+    """Does a node of kind ``op`` carry committed state (the kinds declared ``stateful`` in
+    ``kinds.KINDS``: SLIDER, TFUNC; tests/test_march_tail.py checks the two agree)? The kinds
+    without it, USERFUN aside, are :func:`memoryless_value`'s. Shared by :func:`eval_nodes` and the
+    march's node-by-node open loop (``solvers.march``)."""
+    return op == OP_SLIDER or op == OP_TFUNC
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def memoryless_value(op: int, x: float, sin: float, sout: float, t: float, fp: np.ndarray, r0: int,
                      r1: int) -> float:
     """The output of a node of a kind without state (GAIN, SUM, SWITCH, NLGAIN, NLTABLE, FREEPLAY,
@@ -187,7 +196,7 @@ def _eval_nodes(k0: int, k1: int, ip: np.ndarray, fp: np.ndarray, ws: np.ndarray
         r1 = ip[row + N_R1]
         if op == OP_SENSOR:
             out = ws[o_sens + ip[row + N_SENS]]
-        elif op != OP_USER and op != OP_TFUNC and op != OP_SLIDER:  # the kinds without state first
+        elif op != OP_USER and not has_state(op):  # the kinds without state first
             out = memoryless_value(op, x, ws[o_sin + k], ws[o_sout + k], t, fp, r0, r1)
         elif op == OP_USER:
             continue

@@ -66,13 +66,12 @@ from ..nonlinear.elements import (
     N_SENS,
     NODE_W,
     OP_SENSOR,
-    OP_SLIDER,
-    OP_TFUNC,
     Program,
     commit_nodes,
     commit_nodes_inline,
     eval_nodes,
     eval_nodes_inline,
+    has_state,
     memoryless_value,
 )
 from .dense import lu_solve_lanes
@@ -352,7 +351,7 @@ def _open_body(lo: int, r: int, yl: np.ndarray, hist: np.ndarray, h: np.ndarray,
             for i in range(m):
                 S[k, i] = sv[si, i]
                 x[i] = 0.0
-        elif op == OP_SLIDER or op == OP_TFUNC:  # state: step by step, the graph's evaluation and commit
+        elif has_state(op):  # SLIDER, TFUNC: step by step, the graph's evaluation and commit
             for i in range(m):
                 for j in range(j0, j1):
                     q = ip[o_inidx + j]
