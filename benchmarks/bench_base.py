@@ -11,7 +11,7 @@
 2. The same for the 8000-step softening section (``decks/section/section_softening.dat`` with
    TIMEF.1.TWF = 8 s, the case of ``bench_iom.py`` [1]). Goal: >= 4x faster than the base commit
    (which the issue put as 40x against LSODA). Each round also times LSODA on the exact model of
-   the section (``bench_iom.lsoda_section``, this checkout's reference, in a child of its own), so
+   the section once (``bench_iom.lsoda_section``, this checkout's reference, in a child of its own), so
    both checkouts' ratios to LSODA are printed from the same run: the goal's two forms side by side.
 3. With ``--sweep``: ``dynresp sweep`` of the paper's study (``decks/missile_fin/study.yaml``, the
    deck folder copied to a temporary folder for each checkout), wall time of each and the largest
@@ -66,12 +66,9 @@ import bench_iom
 import dynresp_py as dr
 lsoda = bench_iom.lsoda_section(dr.load_deck({deck!r}, {over!r}))
 lsoda()
-best = float("inf")
-for _ in range({repeats}):
-    t = time.perf_counter()
-    lsoda()
-    best = min(best, time.perf_counter() - t)
-print(json.dumps({{"best": best}}))
+t = time.perf_counter()
+lsoda()
+print(json.dumps({{"time": time.perf_counter() - t}}))
 """
 
 
@@ -100,12 +97,12 @@ def time_case(tree: Path, case: str, out: str, repeats: int) -> dict:
     return _child(code, f"the {case} run in {tree}")
 
 
-def time_lsoda(case: str, repeats: int) -> float:
-    """LSODA's best time on the exact model of the section ``case`` (this checkout's reference)."""
+def time_lsoda(case: str) -> float:
+    """One LSODA run's time on the exact model of the section ``case`` (this checkout's reference),
+    after one untimed run; one a round, as in ``bench_iom.py`` [1]."""
     rel, over, _ = CASES[case]
-    code = LSODA_CHILD.format(root=str(ROOT), bench=str(ROOT / "benchmarks"), deck=str(ROOT / rel), over=over,
-                              repeats=repeats)
-    return _child(code, "the LSODA reference")["best"]
+    code = LSODA_CHILD.format(root=str(ROOT), bench=str(ROOT / "benchmarks"), deck=str(ROOT / rel), over=over)
+    return _child(code, "the LSODA reference")["time"]
 
 
 def bench_case(label: str, case: str, base: Path, rounds: int, repeats: int, lsoda: bool = False) -> None:
@@ -121,7 +118,7 @@ def bench_case(label: str, case: str, base: Path, rounds: int, repeats: int, lso
             t_old, t_new = min(t_old, old), min(t_new, got["best"])
             ratios.append(old / got["best"])
             if lsoda:
-                ls = time_lsoda(case, max(1, repeats // 5))
+                ls = time_lsoda(case)
                 t_ls = min(t_ls, ls)
                 vs_ls.append((ls / got["best"], ls / old))
         a, b = np.load(here), np.load(there)
