@@ -480,7 +480,7 @@ def _leaf_function(prog: Program, arrays: tuple, settings: tuple) -> Callable[[i
 def _open_function(prog: Program, arrays: tuple, settings: tuple) -> Callable[[int, int], None]:
     """The open loop's steps lo..hi-1 (:func:`_open_body`), with :func:`_leaf_function`'s arguments."""
     yl, hist, h, u, sigs, time = arrays
-    tol, maxit, stats, orders, xh, dt, hr, peak, divlim, fe = settings
+    _, maxit, stats, orders, xh, dt, _, peak, divlim, fe = settings  # no tolerance or leaf kernel: no iterations
 
     def open_fn(lo: int, hi: int) -> None:
         _open(lo, hi, yl, hist, h, u, sigs, time, prog.ip, prog.fp, prog.ws, maxit, stats, orders, xh, dt, peak,
