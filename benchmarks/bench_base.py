@@ -33,6 +33,9 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from bench_iom import SOFT_OVER  # noqa: E402 - [2] times bench_iom's [1] case
 
 CHILD = r"""
 import json, sys, time
@@ -80,7 +83,7 @@ def child_env() -> dict[str, str]:
 
 CASES = {
     "fin": ("decks/missile_fin/fin_softening.dat", {"AERO.V": 140.0}, "missile fin, 7500 steps"),
-    "section": ("decks/section/section_softening.dat", {"TIMEF.1.TWF": 8.0}, "softening section, 8000 steps"),
+    "section": ("decks/section/section_softening.dat", SOFT_OVER, "softening section, 8000 steps"),
 }
 
 
