@@ -12,6 +12,11 @@
 3. Peak memory of a 50-mode, 2^20-step run and its save (goal < 2 GiB), measured in a child
    process: its own address space's peak (``VmHWM`` of /proc/self/status on Linux; a forked child's
    ``ru_maxrss`` would start from the parent's resident size, which [1] and [2] have grown).
+4. Where a run of [1]'s case spends its time: the compiled kernels (the march's leaves and open
+   tail, the linear block's solves, the scipy.fft calls) and the model's build from the deck, each
+   timed around its calls in the fastest of many runs. What is left is the Python between them
+   (scipy.fft's own wrapping counts with the transforms): the share that only moving the run's
+   steps into compiled code would remove.
 
 Run:  python benchmarks/bench_iom.py           (a few minutes)
 """
@@ -177,9 +182,54 @@ def bench_memory() -> None:
               f"(goal < 2 GiB)")
 
 
+def bench_split(runs: int = 300) -> None:
+    import scipy.fft
+
+    from dynresp_py.model import model as model_mod
+    from dynresp_py.solvers import iom, march
+
+    parts = {"march leaves": (march, "_leaf"), "open tail": (march, "_open"),
+             "block solves": (iom, "_solve_stack"), "scipy.fft calls": (scipy.fft, ("rfft", "irfft")),
+             "model build": (model_mod, "build")}
+    spent: dict[str, float] = {}
+    saved = []
+    for part, (mod, names) in parts.items():
+        for name in (names,) if isinstance(names, str) else names:
+            fn = getattr(mod, name)
+            saved.append((mod, name, fn))
+
+            def timed(*args, _fn=fn, _part=part, **kwargs):  # noqa: ANN002, ANN003, ANN202
+                t = time.perf_counter()
+                try:
+                    return _fn(*args, **kwargs)
+                finally:
+                    spent[_part] = spent.get(_part, 0.0) + time.perf_counter() - t
+
+            setattr(mod, name, timed)
+    try:
+        deck = dr.load_deck(SOFT, SOFT_OVER)
+        dr.run(deck)
+        best_run, best = np.inf, {}
+        for _ in range(runs):  # the parts of the fastest run (one run's split, not minima of several)
+            spent.clear()
+            t = time.perf_counter()
+            dr.run(deck)
+            t = time.perf_counter() - t
+            if t < best_run:
+                best_run, best = t, {part: spent.get(part, 0.0) for part in parts}
+    finally:
+        for mod, name, fn in saved:
+            setattr(mod, name, fn)
+    rows = ", ".join(f"{part} {t * 1e3:.2f} ms" for part, t in best.items())
+    rest = best_run - sum(best.values())
+    print(f"[4] a run of [1]'s case, {best_run * 1e3:.2f} ms (best of {runs}): {rows}; together "
+          f"{1 - rest / best_run:.0%} of the run; the Python between them {rest * 1e3:.2f} ms ({rest / best_run:.0%})")
+
+
 if __name__ == "__main__":
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}")
     bench_vs_lsoda()
     bench_growth()
     bench_memory()
+    bench_split()
     _ = resource
